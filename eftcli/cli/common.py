@@ -1,0 +1,72 @@
+"""Options and helpers shared by every ``eft`` command (defined once here).
+
+* :data:`FORCE` - the ``--force`` option allowing an existing output to be replaced.
+* :data:`CONFIG` - the ``--config`` option naming the system file.
+* :func:`console` / :func:`print_table` - rich summaries on standard output.
+* :func:`command_line` - the command line, for provenance records.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import typer
+
+FORCE = typer.Option(False, "--force", help="Overwrite existing output files.")
+CONFIG = typer.Option(..., "--config", "-c", help="System file (TOML; kip, in, s, ksi, in^3/s).")
+CONFIG_OPTIONAL = typer.Option(None, "--config", "-c", help="System file (TOML; kip, in, s, ksi, in^3/s).")
+PLOT = typer.Option(None, "--plot", help="Also write a figure to this PNG file.")
+STORE = typer.Option(None, "--store", help="Also record the result in this campaign file (HDF5).")
+
+
+def console():  # -> rich.console.Console
+    """The rich console used for summaries (standard output, no colour when not a terminal)."""
+    from rich.console import Console
+
+    return Console(highlight=False, soft_wrap=True)
+
+
+def fmt(value: Any, digits: int = 5) -> str:
+    """Format a number for a summary table (``digits`` significant digits)."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def print_table(
+    title: str,
+    rows: Iterable[Sequence[Any]],
+    columns: Sequence[str] = ("quantity", "value", "unit"),
+) -> None:
+    """Print a rich table of ``rows`` (each a sequence matching ``columns``)."""
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    for i, col in enumerate(columns):
+        table.add_column(col, justify="right" if i and col in ("value", "margin") else "left")
+    for row in rows:
+        table.add_row(*(fmt(v) for v in row))
+    console().print(table)
+
+
+def note(message: str) -> None:
+    """Print one informational line of a summary."""
+    console().print(message)
+
+
+def command_line() -> str:
+    """The command line that invoked ``eft`` (for provenance)."""
+    return shlex.join(["eft", *sys.argv[1:]]) if sys.argv else "eft"
+
+
+def paths(values: Iterable[Path]) -> list[Path]:
+    """Return a list of paths (helper for variadic arguments)."""
+    return [Path(v) for v in values]

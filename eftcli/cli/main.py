@@ -1,0 +1,88 @@
+"""Entry point of the ``eft`` command: the root typer app and error handling.
+
+Heavy libraries (scipy, pandas, matplotlib, h5py, numba) are imported only inside the
+commands that need them, so ``eft --help`` starts fast.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from typer.core import TyperGroup
+
+from .._version import __version__
+from ..errors import EftError
+
+#: Exit codes: 0 success, 1 a safety limit exceeded (eft check), 2 bad input.
+EXIT_LIMIT = 1
+EXIT_INPUT = 2
+
+
+def _report_error(exc: BaseException) -> None:
+    message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    typer.echo(f"error: {message}", err=True)
+
+
+class EftGroup(TyperGroup):
+    """Root command group: turns every :class:`EftError` into one line and exit code 2."""
+
+    def invoke(self, ctx):  # type: ignore[no-untyped-def]
+        try:
+            return super().invoke(ctx)
+        except EftError as exc:
+            _report_error(exc)
+            raise typer.Exit(EXIT_INPUT) from None
+        except OSError as exc:
+            # File-system failures (disk full, permission) are input/environment problems.
+            _report_error(exc)
+            raise typer.Exit(EXIT_INPUT) from None
+
+
+app = typer.Typer(
+    cls=EftGroup,
+    name="eft",
+    help=(
+        "Effective Force Testing (EFT) of SDOF structures: the Appendix 3 lab procedure as "
+        "commands. Units: kip, in, s, ksi, in^3/s; mass in kip*s^2/in; g = 386.1 in/s^2."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"eft {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Effective Force Testing (EFT): identification, design, command files, DSP export, simulation."""
+
+
+def _register() -> None:
+    # Each module adds its commands to the root app; imports stay light (no scipy etc.).
+    from . import design, export, identify, report, simulate, store
+
+    for module in (identify, design, export, simulate, store, report):
+        module.register(app)
+
+
+_register()
+
+
+def run() -> None:
+    """Console-script entry point (``eft``)."""
+    app(prog_name="eft")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(run())

@@ -1,0 +1,405 @@
+"""The system file: a TOML description of the test system (structure, actuator,
+servovalve, hydraulics, controller, compensation), shared by every command.
+
+Units are the thesis's: kip, in, s, ksi, in^3/s, mass in kip*s^2/in.  The servovalve's
+rated flow is given in gpm as in product specifications and converted here.
+
+Load with :func:`load_system`; every later step asks the returned
+:class:`SystemConfig` for the values it needs with :meth:`SystemConfig.require`,
+which raises :class:`~eftcli.errors.MissingKeyError` naming the key and the step.
+
+Defaults and derived values (each documented on its property):
+
+* ``structure.mass`` from ``weight``: m = W / g, g = 386.1 in/s^2.
+* ``structure.damping`` from ``damping_ratio``: c = 2 zeta sqrt(k m) (and back).
+* ``actuator.compressibility``: K_a = V_t / (4 beta_e) with V_t = area x stroke
+  (Section 4.3, the second Eq. 4.7).
+* ``servovalve.flow_gain``: K_v = K_v,spec sqrt(P_s / P_rated) from
+  ``initial_flow_gain`` (Eq. 3.24, first Eq. 4.7: 616 sqrt(2.65) = 1003 in^3/s).
+* ``servovalve.gain``: K_s = 1 / (K_3 x_vmax) (Eq. 3.47) when not given.
+* ``servovalve.delay``: T_d = A_v / (K_3 K_vp) (Eq. 4.6) when not given.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any
+
+from .constants import G
+from .errors import ConfigError, MissingKeyError
+from .fileio import check_input, sha256_file
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One key of the system file: its unit, meaning and thesis source."""
+
+    unit: str
+    meaning: str
+    source: str = ""
+    default: float | None = None
+    allow_zero: bool = True
+
+
+# Schema: table -> key -> spec.  Order is the order printed by `eft config check`.
+SCHEMA: dict[str, dict[str, KeySpec]] = {
+    "structure": {
+        "mass": KeySpec("kip*s^2/in", "structural mass m", "Eq. 3.38", allow_zero=False),
+        "weight": KeySpec("kip", "structural weight W (m = W/g)", "Section 4.4", allow_zero=False),
+        "stiffness": KeySpec("kip/in", "initial stiffness k", "Eq. 3.38, Fig. 4.10"),
+        "damping": KeySpec("kip*s/in", "viscous damping coefficient c", "Eq. 3.38"),
+        "damping_ratio": KeySpec("-", "viscous damping ratio zeta", "Section 4.4"),
+        "friction": KeySpec("kip", "Coulomb friction F_c", "Eq. 3.38", default=0.0),
+        "stiffness_2": KeySpec("kip/in", "second (reduced or post-yield) stiffness", "Sections 4.4, 8"),
+        "precompression": KeySpec("in", "spring precompression (nonlinear-elastic cart)", "Section 4.4"),
+        "yield_displacement": KeySpec("in", "yield displacement (bilinear hysteretic frame)", "Chapter 8", allow_zero=False),
+    },
+    "actuator": {
+        "area": KeySpec("in^2", "piston area A", "Section 4.3", allow_zero=False),
+        "capacity": KeySpec("kip", "load capacity", "Appendix 3", allow_zero=False),
+        "stroke": KeySpec("in", "total stroke (for V_t = A x stroke)", "Section 4.3", allow_zero=False),
+        "compressibility": KeySpec("in^3/ksi", "compressibility K_a = V_t/(4 beta_e)", "Eq. 3.37, Section 4.3"),
+        "leakage": KeySpec("in^3/s/ksi", "proportional leakage C_l", "Eq. 3.37, Eq. 4.8"),
+        "constant_leakage": KeySpec("in^3/s", "constant leakage flow", "Section 7.1.1", default=0.0),
+    },
+    "servovalve": {
+        "rated_flow": KeySpec("gpm", "rated flow at the rated pressure drop", "Appendix 3", allow_zero=False),
+        "rated_pressure": KeySpec("ksi", "pressure drop of the ratings", "Appendix 3", allow_zero=False),
+        "initial_flow_gain": KeySpec("in^3/s", "specified initial flow gain (per unit opening) at the rated pressure", "Section 4.2.4", allow_zero=False),
+        "flow_gain": KeySpec("in^3/s", "initial no-load flow gain K_v at the supply pressure", "Eq. 3.24, Eq. 4.7", allow_zero=False),
+        "gain": KeySpec("1/V", "valve gain K_s", "Eq. 3.47, Eq. 4.5", allow_zero=False),
+        "delay": KeySpec("s", "response delay T_d", "Eq. 4.6, Section 4.2.3"),
+        "pilot_flow_gain": KeySpec("in^3/s/V", "pilot-stage flow gain K_vp", "Eq. 3.4, Eq. 4.3", allow_zero=False),
+        "pilot_time_constant": KeySpec("s", "pilot-stage time constant tau", "Eq. 3.4, Eq. 4.1"),
+        "spool_area": KeySpec("in^2", "main-stage spool area A_v", "Eq. 3.6", allow_zero=False),
+        "lvdt_gain": KeySpec("V/in", "spool LVDT sensitivity K_3", "Eq. 3.3, Eq. 4.4", allow_zero=False),
+        "max_stroke": KeySpec("in", "maximum spool stroke x_vmax", "Section 3.2.4", allow_zero=False),
+    },
+    "hydraulics": {
+        "supply_pressure": KeySpec("ksi", "supply pressure P_s (effective drop across the valve)", "Eq. 3.24, Section 7.1.2", allow_zero=False),
+        "bulk_modulus": KeySpec("ksi", "effective bulk modulus beta_e", "Eq. 3.37", default=100.0, allow_zero=False),
+    },
+    "controller": {
+        "p_gain": KeySpec("-", "proportional gain G_p", "Eq. 3.1, Section 4.5"),
+        "d_gain": KeySpec("s", "derivative gain G_d", "Eq. 3.1, Section 4.5", default=0.0),
+        "force_conversion": KeySpec("V/kip", "force conversion factor C_F", "Section 3.2.1", allow_zero=False),
+        "displacement_conversion": KeySpec("V/in", "displacement conversion factor", "Table 4.1", allow_zero=False),
+    },
+    "compensation": {
+        "velocity_sensitivity": KeySpec("V/(in/s)", "velocity transducer sensitivity S_v", "Eq. 6.2", allow_zero=False),
+        "alpha": KeySpec("-", "phase-lead constant alpha", "Eq. 5.6", default=0.1, allow_zero=False),
+        "sample_period": KeySpec("s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False),
+    },
+}
+
+
+def _positive_or_zero(table: str, key: str, value: Any, spec: KeySpec, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{where}: [{table}] {key} must be a number ({spec.unit}), got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"{where}: [{table}] {key} must be finite, got {value!r}")
+    if v < 0 or (v == 0 and not spec.allow_zero):
+        bound = "non-negative" if spec.allow_zero else "positive"
+        raise ConfigError(f"{where}: [{table}] {key} must be {bound} ({spec.unit}), got {v:g}")
+    return v
+
+
+@dataclass(frozen=True)
+class SystemConfig:
+    """A validated system file.
+
+    ``values`` holds the keys exactly as given (floats in the units of
+    :data:`SCHEMA`); the properties below add defaults and derived quantities.
+    Use :meth:`require` to get a value a step needs.
+
+    Attributes
+    ----------
+    values : dict
+        ``{table: {key: value}}`` as read from the file (after validation).
+    source : str
+        Path of the file, or ``"memory"``.
+    sha256 : str or None
+        SHA-256 of the file's bytes.
+    """
+
+    values: dict[str, dict[str, float]]
+    source: str = "memory"
+    sha256: str | None = None
+    _cache: dict[str, float] = field(default_factory=dict, repr=False, compare=False)
+
+    # -- access -------------------------------------------------------------------
+    def given(self, dotted: str) -> float | None:
+        """The value of ``table.key`` as written in the file, or ``None`` when absent."""
+        table, key = dotted.split(".")
+        return self.values.get(table, {}).get(key)
+
+    def has(self, dotted: str) -> bool:
+        """True when ``table.key`` is given or can be derived from given keys."""
+        try:
+            self.require(dotted)
+        except MissingKeyError:
+            return False
+        return True
+
+    def require(self, dotted: str, purpose: str = "this step") -> float:
+        """Return the value of ``table.key`` (given, defaulted or derived).
+
+        Parameters
+        ----------
+        dotted : str
+            ``"table.key"``, e.g. ``"servovalve.flow_gain"``.
+        purpose : str
+            What needs it, for the error message (e.g. ``"linear compensation"``).
+
+        Raises
+        ------
+        MissingKeyError
+            Naming the key, the file and ``purpose``, when the key is neither given
+            nor derivable.
+        """
+        table, key = dotted.split(".")
+        if table not in SCHEMA or key not in SCHEMA[table]:
+            raise ConfigError(f"unknown system-file key [{table}] {key}")
+        derive = _DERIVED.get(dotted)
+        value = self.given(dotted)
+        if value is None and derive is not None:
+            value = derive(self, purpose)
+        if value is None:
+            value = SCHEMA[table][key].default
+        if value is None:
+            raise MissingKeyError(
+                f"{self.source}: [{table}] {key} ({SCHEMA[table][key].unit}, "
+                f"{SCHEMA[table][key].meaning}) is required for {purpose}"
+            )
+        return float(value)
+
+    def optional(self, dotted: str) -> float | None:
+        """Return ``table.key`` when given or derivable, else ``None`` (for optional model features)."""
+        return self.require(dotted) if self.has(dotted) else None
+
+    # -- structure model -------------------------------------------------------------
+    @property
+    def spring(self) -> str:
+        """Structural spring model: ``"linear"``, ``"precompressed"`` (Section 4.4) or ``"hysteretic"`` (Chapter 8)."""
+        if self.given("structure.stiffness_2") is None:
+            return "linear"
+        if self.given("structure.precompression") is not None:
+            return "precompressed"
+        return "hysteretic"
+
+    def natural_frequency_hz(self) -> float:
+        """Undamped natural frequency f_n = sqrt(k/m)/(2 pi), Hz (initial stiffness)."""
+        k = self.require("structure.stiffness", "the natural frequency")
+        m = self.require("structure.mass", "the natural frequency")
+        return math.sqrt(k / m) / (2 * math.pi)
+
+    def summary(self) -> list[tuple[str, float, str, str]]:
+        """Every given, defaulted and derivable value as ``(key, value, unit, note)`` rows."""
+        rows: list[tuple[str, float, str, str]] = []
+        for table, keys in SCHEMA.items():
+            for key, spec in keys.items():
+                dotted = f"{table}.{key}"
+                if self.given(dotted) is not None:
+                    note = "given"
+                elif self.has(dotted):
+                    note = "derived" if dotted in _DERIVED and self._derivable(dotted) else "default"
+                else:
+                    continue
+                rows.append((dotted, self.require(dotted), spec.unit, note))
+        return rows
+
+    def _derivable(self, dotted: str) -> bool:
+        try:
+            return _DERIVED[dotted](self, "") is not None
+        except MissingKeyError:
+            return False
+
+
+# -- derived quantities ------------------------------------------------------------------
+def _mass(cfg: SystemConfig, purpose: str) -> float | None:
+    w = cfg.given("structure.weight")
+    return None if w is None else w / G  # m = W/g, kip*s^2/in
+
+
+def _weight(cfg: SystemConfig, purpose: str) -> float | None:
+    m = cfg.given("structure.mass")
+    return None if m is None else m * G
+
+
+def _damping(cfg: SystemConfig, purpose: str) -> float | None:
+    zeta = cfg.given("structure.damping_ratio")
+    if zeta is None:
+        return None
+    k = cfg.require("structure.stiffness", purpose or "damping from damping_ratio")
+    m = cfg.require("structure.mass", purpose or "damping from damping_ratio")
+    return 2.0 * zeta * math.sqrt(k * m)  # c = 2 zeta sqrt(k m)
+
+
+def _damping_ratio(cfg: SystemConfig, purpose: str) -> float | None:
+    c = cfg.given("structure.damping")
+    if c is None:
+        return None
+    k = cfg.require("structure.stiffness", purpose or "damping_ratio from damping")
+    m = cfg.require("structure.mass", purpose or "damping_ratio from damping")
+    return c / (2.0 * math.sqrt(k * m))
+
+
+def _compressibility(cfg: SystemConfig, purpose: str) -> float | None:
+    a, s = cfg.given("actuator.area"), cfg.given("actuator.stroke")
+    if a is None or s is None:
+        return None
+    beta = cfg.require("hydraulics.bulk_modulus", purpose)
+    return a * s / (4.0 * beta)  # K_a = V_t / (4 beta_e), V_t = A x stroke (Section 4.3)
+
+
+def _flow_gain(cfg: SystemConfig, purpose: str) -> float | None:
+    kv0 = cfg.given("servovalve.initial_flow_gain")
+    if kv0 is None:
+        return None
+    ps = cfg.require("hydraulics.supply_pressure", purpose or "flow_gain from initial_flow_gain")
+    pr = cfg.require("servovalve.rated_pressure", purpose or "flow_gain from initial_flow_gain")
+    return kv0 * math.sqrt(ps / pr)  # K_v proportional to sqrt(P_s), Eq. 3.24 / 4.7
+
+
+def _valve_gain(cfg: SystemConfig, purpose: str) -> float | None:
+    k3, xv = cfg.given("servovalve.lvdt_gain"), cfg.given("servovalve.max_stroke")
+    if k3 is None or xv is None:
+        return None
+    return 1.0 / (k3 * xv)  # K_s = 1/(K_3 x_vmax), Eq. 3.47
+
+
+def _delay(cfg: SystemConfig, purpose: str) -> float | None:
+    av, k3, kvp = (cfg.given(f"servovalve.{k}") for k in ("spool_area", "lvdt_gain", "pilot_flow_gain"))
+    if av is None or k3 is None or kvp is None:
+        return None
+    return av / (k3 * kvp)  # T_d = 2 zeta/omega_n = A_v/(K_3 K_vp), Eq. 4.6
+
+
+_DERIVED = {
+    "structure.mass": _mass,
+    "structure.weight": _weight,
+    "structure.damping": _damping,
+    "structure.damping_ratio": _damping_ratio,
+    "actuator.compressibility": _compressibility,
+    "servovalve.flow_gain": _flow_gain,
+    "servovalve.gain": _valve_gain,
+    "servovalve.delay": _delay,
+}
+
+# Keys that may not both be given (the second would be derived from the first).
+_EXCLUSIVE = [
+    ("structure.mass", "structure.weight"),
+    ("structure.damping", "structure.damping_ratio"),
+    ("structure.precompression", "structure.yield_displacement"),
+]
+
+
+def from_dict(data: dict[str, Any], source: str = "memory", sha256: str | None = None) -> SystemConfig:
+    """Validate a parsed system file and return a :class:`SystemConfig`.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown table or key, a non-numeric, negative or non-finite value,
+        or two keys that exclude each other (each message names the key).
+    """
+    values: dict[str, dict[str, float]] = {}
+    for table, content in data.items():
+        if table not in SCHEMA:
+            raise ConfigError(f"{source}: unknown table [{table}]; tables: {', '.join(SCHEMA)}")
+        if not isinstance(content, dict):
+            raise ConfigError(f"{source}: [{table}] must be a table")
+        values[table] = {}
+        for key, value in content.items():
+            if key not in SCHEMA[table]:
+                raise ConfigError(
+                    f"{source}: unknown key [{table}] {key}; keys: {', '.join(SCHEMA[table])}"
+                )
+            values[table][key] = _positive_or_zero(table, key, value, SCHEMA[table][key], source)
+    cfg = SystemConfig(values, source, sha256)
+    for a, b in _EXCLUSIVE:
+        if cfg.given(a) is not None and cfg.given(b) is not None:
+            raise ConfigError(f"{source}: give either [{a.split('.')[0]}] {a.split('.')[1]} or {b.split('.')[1]}, not both")
+    if cfg.given("structure.stiffness_2") is not None and cfg.spring == "hysteretic" and cfg.given("structure.yield_displacement") is None:
+        raise ConfigError(
+            f"{source}: [structure] stiffness_2 needs precompression (nonlinear-elastic cart) "
+            "or yield_displacement (bilinear hysteretic frame)"
+        )
+    for k in ("precompression", "yield_displacement"):
+        if cfg.given(f"structure.{k}") is not None and cfg.given("structure.stiffness_2") is None:
+            raise ConfigError(f"{source}: [structure] {k} needs stiffness_2")
+    return cfg
+
+
+def load_system(path: str | os.PathLike[str]) -> SystemConfig:
+    """Read and validate a system file.
+
+    Parameters
+    ----------
+    path : path-like
+        TOML file with the tables of :data:`SCHEMA`.
+
+    Returns
+    -------
+    SystemConfig
+
+    Raises
+    ------
+    InputFileError
+        If the file is missing or unreadable.
+    ConfigError
+        If the TOML is malformed (with line and column) or a value is invalid.
+    """
+    p = check_input(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    return from_dict(data, str(p), sha256_file(p))
+
+
+#: Keys each later step needs, for `eft config check` (step -> keys).
+STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
+    "make-command": ("structure.mass",),
+    "design gain": (
+        "structure.mass", "structure.stiffness", "structure.damping", "actuator.area",
+        "actuator.compressibility", "actuator.leakage", "servovalve.flow_gain",
+        "servovalve.pilot_flow_gain", "servovalve.pilot_time_constant", "servovalve.spool_area",
+        "servovalve.lvdt_gain", "servovalve.max_stroke", "controller.force_conversion",
+    ),
+    "design flow-test": (
+        "actuator.area", "servovalve.flow_gain", "servovalve.gain", "controller.p_gain",
+        "controller.displacement_conversion",
+    ),
+    "design compensation": (
+        "actuator.area", "actuator.leakage", "servovalve.flow_gain", "servovalve.gain",
+        "servovalve.delay", "controller.p_gain", "controller.force_conversion",
+        "compensation.velocity_sensitivity",
+    ),
+    "check": (
+        "structure.mass", "structure.stiffness", "actuator.area", "actuator.capacity",
+        "servovalve.rated_flow", "servovalve.rated_pressure", "hydraulics.supply_pressure",
+        "controller.force_conversion",
+    ),
+    "simulate": (
+        "structure.mass", "structure.stiffness", "structure.damping", "actuator.area",
+        "actuator.compressibility", "actuator.leakage", "servovalve.flow_gain",
+        "servovalve.pilot_flow_gain", "servovalve.pilot_time_constant", "servovalve.spool_area",
+        "servovalve.lvdt_gain", "servovalve.max_stroke", "hydraulics.supply_pressure",
+        "controller.p_gain", "controller.force_conversion",
+    ),
+}
+
+
+def readiness(cfg: SystemConfig) -> dict[str, list[str]]:
+    """For each later step, the keys it needs that are missing (empty list: ready)."""
+    return {step: [k for k in keys if not cfg.has(k)] for step, keys in STEP_REQUIREMENTS.items()}
+
+
+__all__ = ["SCHEMA", "STEP_REQUIREMENTS", "KeySpec", "SystemConfig", "from_dict", "load_system", "readiness"]

@@ -1,0 +1,203 @@
+"""The servovalve's no-load flow curve Q(x_v): a piecewise-linear table of flow against
+spool opening (Section 4.2.5, Tables 4.2 and A3.1), with its inverse.
+
+The table is read from a CSV file with at least the columns ``spool`` (fraction of
+full opening, -1 to 1) and ``flow`` (in^3/s); ``eft identify flow`` writes more
+columns (``extrapolated``, ``samples`` and one per run), which are kept as read.
+
+A curve must be strictly increasing in both columns: otherwise the inverse used by
+the nonlinear compensation (Section 5.5.2) would be ambiguous.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .data import Provenance
+from .errors import FormatError, OptionError
+from .fileio import read_text, sha256_file
+
+#: Control points of the thesis's flow tables: -1.0, -0.9, ..., 1.0 (21 points).
+CONTROL_POINTS = np.round(np.linspace(-1.0, 1.0, 21), 10)
+
+# Table 4.2 (in^3/s): flow at x_v = 0.1 ... 1.0 for positive and negative openings.
+_T42_POS = [102.2, 187.2, 260.4, 321.1, 369.8, 411.2, 441.0, 468.3, 495.7, 523.0]
+_T42_NEG = [-101.0, -188.2, -260.9, -324.2, -377.1, -419.9, -452.3, -480.2, -508.2, -536.2]
+# Table 8.2 "Average" column (in^3/s), x_v = -1.0 ... 1.0.
+_T82_AVG = [-515.9, -496.2, -476.4, -452.6, -419.0, -373.9, -321.2, -258.1, -186.6, -100.5, 0.0,
+            101.6, 185.4, 257.5, 317.3, 366.9, 408.3, 441.6, 464.4, 481.5, 498.7]
+
+
+@dataclass(frozen=True)
+class FlowCurve:
+    """A piecewise-linear no-load flow curve.
+
+    Attributes
+    ----------
+    spool : numpy.ndarray
+        Spool openings of the control points (fraction, strictly increasing, -1 to 1).
+    flow : numpy.ndarray
+        No-load flow at each control point, in^3/s.
+    extrapolated : numpy.ndarray of bool
+        True where the point was extrapolated rather than measured.
+    provenance : Provenance
+        Source file and SHA-256 (or the thesis table it came from).
+    """
+
+    spool: np.ndarray
+    flow: np.ndarray
+    extrapolated: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    provenance: Provenance = field(default_factory=lambda: Provenance("memory"))
+    allow_flat: bool = False
+
+    def __post_init__(self) -> None:
+        s = np.array(self.spool, dtype=float)
+        q = np.array(self.flow, dtype=float)
+        e = np.array(self.extrapolated, dtype=bool) if np.size(self.extrapolated) else np.zeros(s.size, bool)
+        src = self.provenance.source
+        if s.ndim != 1 or s.shape != q.shape or e.shape != s.shape:
+            raise FormatError(f"{src}: spool, flow and extrapolated columns must have equal length")
+        if s.size < 3:
+            raise FormatError(f"{src}: a flow curve needs at least 3 points, got {s.size}")
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(q))):
+            raise FormatError(f"{src}: flow curve values must be finite")
+        if not np.all(np.diff(s) > 0):
+            k = int(np.argmin(np.diff(s) > 0))
+            raise FormatError(f"{src}: spool must be strictly increasing (point {k + 2}: {s[k + 1]:g} after {s[k]:g})")
+        if not (math.isclose(s[0], -1.0, abs_tol=1e-9) and math.isclose(s[-1], 1.0, abs_tol=1e-9)):
+            raise FormatError(f"{src}: spool must run from -1 to 1, got {s[0]:g} to {s[-1]:g}")
+        dq = np.diff(q)
+        bad = dq < 0 if self.allow_flat else dq <= 0
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise FormatError(
+                f"{src}: flow is not strictly increasing between spool {s[k]:g} and {s[k + 1]:g} "
+                f"({q[k]:g} -> {q[k + 1]:g} in^3/s); its inverse would be ambiguous"
+            )
+        for name, arr in (("spool", s), ("flow", q), ("extrapolated", e)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def npts(self) -> int:
+        """Number of control points."""
+        return int(self.spool.size)
+
+    def flow_at(self, spool: np.ndarray | float) -> np.ndarray:
+        """No-load flow Q(x_v), in^3/s, by linear interpolation (x_v clipped to [-1, 1])."""
+        return np.interp(np.clip(spool, -1.0, 1.0), self.spool, self.flow)
+
+    def spool_for(self, flow: np.ndarray | float, beyond: str = "clamp") -> np.ndarray:
+        """Inverse of the curve: the spool opening that passes ``flow`` (in^3/s).
+
+        Parameters
+        ----------
+        flow : float or array
+            Required no-load flow, in^3/s.
+        beyond : {"clamp", "extrapolate"}
+            Beyond the table, either hold the end opening (+-1) or extend the end
+            segments linearly.  (The thesis's DSP ``lookup()`` returned 0 there,
+            silently dropping the compensation; neither mode does that.)
+        """
+        q = np.asarray(flow, dtype=float)
+        x = np.interp(q, self.flow, self.spool)
+        if beyond == "clamp":
+            return x
+        if beyond != "extrapolate":
+            raise OptionError(f"beyond must be 'clamp' or 'extrapolate', got {beyond!r}")
+        lo = (q - self.flow[0]) * (self.spool[1] - self.spool[0]) / (self.flow[1] - self.flow[0]) + self.spool[0]
+        hi = (q - self.flow[-1]) * (self.spool[-1] - self.spool[-2]) / (self.flow[-1] - self.flow[-2]) + self.spool[-1]
+        return np.where(q < self.flow[0], lo, np.where(q > self.flow[-1], hi, x))
+
+    def initial_gain(self) -> float:
+        """Slope at the origin, in^3/s per unit opening (mean of the two segments around 0)."""
+        i = int(np.argmin(np.abs(self.spool)))
+        if i == 0 or i == self.npts - 1:
+            raise FormatError(f"{self.provenance.source}: no interior control point at spool 0")
+        left = (self.flow[i] - self.flow[i - 1]) / (self.spool[i] - self.spool[i - 1])
+        right = (self.flow[i + 1] - self.flow[i]) / (self.spool[i + 1] - self.spool[i])
+        return 0.5 * (left + right)
+
+    def scaled(self, factor: float) -> FlowCurve:
+        """The same curve with every flow multiplied by ``factor`` (over/under compensation, Fig. 5.21)."""
+        if not (math.isfinite(factor) and factor > 0):
+            raise OptionError(f"flow scale factor must be positive, got {factor!r}")
+        return FlowCurve(
+            self.spool, self.flow * factor, self.extrapolated,
+            self.provenance.with_step(f"flow scaled by {factor:g}"), self.allow_flat,
+        )
+
+    @classmethod
+    def linear(cls, flow_gain: float, npts: int = 21) -> FlowCurve:
+        """The linear curve Q = K_v x_v (Eq. 3.45), ``flow_gain`` in in^3/s."""
+        s = np.linspace(-1.0, 1.0, npts)
+        return cls(s, flow_gain * s, provenance=Provenance(f"linear K_v = {flow_gain:g} in^3/s"))
+
+    @classmethod
+    def thesis_table_4_2(cls) -> FlowCurve:
+        """The flow curve of Table 4.2 (points beyond 0.8 extrapolated in the thesis)."""
+        q = np.array([*reversed(_T42_NEG), 0.0, *_T42_POS])
+        ext = np.abs(CONTROL_POINTS) > 0.8 + 1e-9
+        return cls(CONTROL_POINTS.copy(), q, ext, Provenance("thesis Table 4.2"))
+
+    @classmethod
+    def thesis_table_8_2(cls) -> FlowCurve:
+        """The average flow curve of Table 8.2 (one-story frame, Chapter 8)."""
+        ext = np.abs(CONTROL_POINTS) > 0.8 + 1e-9
+        return cls(CONTROL_POINTS.copy(), np.array(_T82_AVG), ext, Provenance("thesis Table 8.2"))
+
+
+def _parse_bool(text: str, where: str) -> bool:
+    t = text.strip().lower()
+    if t in ("true", "1", "yes"):
+        return True
+    if t in ("false", "0", "no", ""):
+        return False
+    raise FormatError(f"{where}: extrapolated must be true or false, got {text!r}")
+
+
+def read_flow_table(path: str | os.PathLike[str], allow_flat: bool = False) -> FlowCurve:
+    """Read a flow-table CSV (columns ``spool``, ``flow`` [in^3/s], optional ``extrapolated``).
+
+    Raises
+    ------
+    FormatError
+        Naming the file and line, for a missing column, a non-numeric or non-finite
+        value, spool not running -1 to 1 in increasing order, or a flow that is not
+        strictly increasing (unless ``allow_flat``).
+    """
+    text = read_text(path)
+    reader = csv.reader(io.StringIO(text))
+    rows = [r for r in reader]
+    rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip()) and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise FormatError(f"{path}: empty flow table")
+    header = [h.strip().lower() for h in rows[0]]
+    for col in ("spool", "flow"):
+        if col not in header:
+            raise FormatError(f"{path}: line 1: missing column {col!r} (have {', '.join(header)})")
+    i_s, i_q = header.index("spool"), header.index("flow")
+    i_e = header.index("extrapolated") if "extrapolated" in header else None
+    spool, flow, ext = [], [], []
+    # Line numbers count non-comment rows; good enough to locate a bad value.
+    for n, row in enumerate(rows[1:], start=2):
+        where = f"{path}: line {n}"
+        try:
+            s, q = float(row[i_s]), float(row[i_q])
+        except (ValueError, IndexError):
+            raise FormatError(f"{where}: spool and flow must be numbers, got {row!r}") from None
+        if not (math.isfinite(s) and math.isfinite(q)):
+            raise FormatError(f"{where}: spool and flow must be finite, got {row!r}")
+        spool.append(s)
+        flow.append(q)
+        ext.append(_parse_bool(row[i_e], where) if i_e is not None and i_e < len(row) else False)
+    return FlowCurve(
+        np.array(spool), np.array(flow), np.array(ext, dtype=bool),
+        Provenance(str(path), sha256_file(path)), allow_flat,
+    )
