@@ -1,6 +1,8 @@
 # eftcli: the Appendix 3 lab procedure, one make away.
-#   make demo   - the whole chain on the shipped sample data (default pipeline)
-#   make test   - the test suite
+#   make demo                      - the whole chain on the shipped sample data (default pipeline)
+#   make demo PIPELINE=one-story   - the same for another campaign in pipelines/
+#   make test                      - the test suite
+#   make <step>                    - one Appendix 3 step and what it needs (see `make help`)
 # Both create the virtual environment .venv when it is missing.
 
 PYTHON ?= python3
@@ -9,7 +11,8 @@ PY := $(VENV)/bin/python
 EFT := $(VENV)/bin/eft
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test lint format bench clean
+.PHONY: venv test lint format bench clean help demo sample-data clean-pipeline \
+	system valve flow structure gain flow-test commands check header compensator rehearse report
 
 venv: $(STAMP)
 
@@ -35,3 +38,170 @@ bench: $(STAMP)
 
 clean:
 	rm -rf build .pytest_cache
+
+help:
+	@echo "make demo [PIPELINE=$(PIPELINE)]  the whole chain, ending with $(B)/report.html"
+	@echo "steps (Appendix 3), each re-run only when its inputs changed:"
+	@echo "  system valve flow structure gain flow-test commands check header compensator rehearse report"
+	@echo "make sample-data     regenerate sample_data/ with eft synth (both pipelines)"
+	@echo "make clean-pipeline  remove build/$(PIPELINE) only; make clean removes build/"
+	@echo "pipelines: $(notdir $(wildcard pipelines/*))"
+
+# -------------------------------------------------------------------------------------
+# The pipeline chain.  A pipeline is a directory pipelines/<name>/ with system.toml,
+# runs.mk (its lab runs and ground-motion records) and pipeline.mk (step options).
+# Every output goes under build/<name>/; every step records into build/<name>/campaign.h5
+# (with --store where the command has it, else with `eft store add`).  Each step leaves
+# a stamp build/<name>/.stamps/<step> ("ok" or "missing"), so make re-runs only the steps
+# downstream of a changed input.  A step whose eft command is not available in this
+# eftcli, or whose required input was not produced, is recorded as "missing" (the report
+# says "not run") and the chain goes on; a failing step (eft check exit 1: a capacity
+# limit exceeded) stops the chain before anything downstream is produced.
+# -------------------------------------------------------------------------------------
+PIPELINE ?= sdof-cart
+P := pipelines/$(PIPELINE)
+B := build/$(PIPELINE)
+S := $(B)/.stamps
+STORE := $(B)/campaign.h5
+SYSTEM := $(P)/system.toml
+SD := sample_data/$(PIPELINE)
+
+-include $(P)/pipeline.mk
+
+# Ensure the pipeline exists before running any of its steps.
+$(S) $(B)/commands $(B)/rehearse $(B)/compensator: | $(STAMP)
+	@test -f $(P)/pipeline.mk || { echo "error: no pipeline $(P) (pipelines: $(notdir $(wildcard pipelines/*)))"; exit 2; }
+	@mkdir -p $@
+
+# $(call step,<campaign step>,<eft command>,<arguments>,<store-add arguments>,<required files>)
+# Runs `eft <command> <arguments>` when the command exists and every required file is
+# there; records the files with `eft store add` when <store-add arguments> is not empty;
+# otherwise records the step as missing with the reason.
+define step
+@need=""; for f in $(5); do test -f "$$f" || need="$$need $$f"; done; \
+if ! $(EFT) $(2) --help >/dev/null 2>&1; then \
+  echo "[$(1)] eft $(2) is not available in this eftcli: recorded as not run"; \
+  $(EFT) store add $(STORE) $(1) --status missing --note "eft $(2) is not available in this eftcli version" >/dev/null && echo missing > $@; \
+elif [ -n "$$need" ]; then \
+  echo "[$(1)] needs$$need (not produced upstream): recorded as not run"; \
+  $(EFT) store add $(STORE) $(1) --status missing --note "needs$$need, which an earlier step did not produce" >/dev/null && echo missing > $@; \
+else \
+  echo "[$(1)] eft $(2) $(strip $(3))"; \
+  $(EFT) $(2) $(3) || exit $$?; \
+  $(if $(strip $(4)),$(EFT) store add $(STORE) $(1) $(4) --command "eft $(2) $(strip $(3))" >/dev/null || exit $$?;) \
+  echo ok > $@; \
+fi
+endef
+
+# The flow table for the steps after `flow`: the identified one when it exists.
+FLOW_OPT = $$(test -f $(B)/flow.csv && echo --flow $(B)/flow.csv)
+
+demo: report
+	@echo "report: $(B)/report.html"
+
+system: $(S)/system
+$(S)/system: $(SYSTEM) | $(S)
+	@echo "[system] $(SYSTEM)"
+	@$(EFT) store add $(STORE) system $(SYSTEM) --input $(SYSTEM) >/dev/null
+	@echo ok > $@
+
+valve: $(S)/valve
+$(S)/valve: $(VALVE_RUN) | $(S)
+	$(call step,identify/valve,identify valve,$(VALVE_RUN) $(VALVE_OPTS) --out $(B)/valve.json --plot $(B)/valve.png --store $(STORE) --force)
+
+flow: $(S)/flow
+$(S)/flow: $(FLOW_RUNS) $(SYSTEM) | $(S)
+	$(call step,identify/flow,identify flow,$(FLOW_RUNS) $(FLOW_OPTS) --out $(B)/flow.csv --plot $(B)/flow.png --store $(STORE) --force)
+
+structure: $(S)/stiffness $(S)/damping
+$(S)/stiffness: $(STATIC_RUN) | $(S)
+	$(call step,identify/stiffness,identify stiffness,$(STATIC_RUN) $(STIFFNESS_OPTS) --out $(B)/stiffness.json --plot $(B)/stiffness.png --store $(STORE) --force)
+
+# The damping fit takes the stiffness just identified (Section 4.4: k from the static test).
+STIFFNESS_VALUE = $$($(PY) -c "import json,sys; print(json.load(open(sys.argv[1]))['stiffness'])" $(B)/stiffness.json)
+$(S)/damping: $(FREEVIB_RUN) $(S)/stiffness $(SYSTEM) | $(S)
+	$(call step,identify/damping,identify damping,$(FREEVIB_RUN) $(DAMPING_OPTS) --stiffness $(STIFFNESS_VALUE) --out $(B)/damping.json --plot $(B)/damping.png --store $(STORE) --force,,$(B)/stiffness.json)
+
+gain: $(S)/gain
+$(S)/gain: $(SYSTEM) | $(S)
+	$(call step,design/gain,design gain,--config $(SYSTEM) $(GAIN_OPTS) --out $(B)/gain.json --plot $(B)/gain.png --force,$(B)/gain.json --input $(SYSTEM))
+
+flow-test: $(S)/flow-test
+$(S)/flow-test: $(SYSTEM) | $(S)
+	$(call step,design/flow-test,design flow-test,--config $(SYSTEM) $(FLOWTEST_OPTS) --out $(B)/flow_test.json --force,$(B)/flow_test.json --input $(SYSTEM))
+
+# Commands: one rule set per entry of COMMANDS (runs.mk): CMD_<name> is the eft
+# command line (make-command or make-sweep) and CMD_<name>_INPUTS the files it reads.
+define COMMAND_RULES
+$(S)/command-$(1): $$(CMD_$(1)_INPUTS) | $(S) $(B)/commands
+	$$(call step,commands/$(1),$$(word 1,$$(CMD_$(1))),$$(wordlist 2,99,$$(CMD_$(1))) --out $(B)/commands/$(1).txt --plot $(B)/commands/$(1).png --force,$(B)/commands/$(1).txt $$(addprefix --input ,$$(CMD_$(1)_INPUTS)))
+
+# "Match Test and Equipment Capacity": exit 1 (a limit exceeded) stops the chain here.
+$(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) | $(S)
+	@if ! $(EFT) check --help >/dev/null 2>&1 || [ ! -f $(B)/commands/$(1).txt ]; then \
+	  echo "[check/$(1)] eft check or the command file is not available: recorded as not run"; \
+	  $(EFT) store add $(STORE) check/$(1) --status missing --note "eft check or commands/$(1).txt not available" >/dev/null && echo missing > $$@; \
+	else \
+	  echo "[check/$(1)] eft check $(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(CHECK_OPTS)"; \
+	  $(EFT) check $(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(CHECK_OPTS) --out $(B)/check-$(1).json --force > $(B)/check-$(1).txt; rc=$$$$?; \
+	  cat $(B)/check-$(1).txt; \
+	  if [ $$$$rc -eq 0 ]; then st=ok; elif [ $$$$rc -eq 1 ]; then st=failed; else exit $$$$rc; fi; \
+	  files="$(B)/check-$(1).txt"; test -f $(B)/check-$(1).json && files="$$$$files $(B)/check-$(1).json"; \
+	  $(EFT) store add $(STORE) check/$(1) $$$$files --status $$$$st --input $(B)/commands/$(1).txt --input $(SYSTEM) \
+	    $$$$(test -f $(B)/flow.csv && echo --input $(B)/flow.csv) --command "eft check $(B)/commands/$(1).txt --config $(SYSTEM)" >/dev/null || exit $$$$?; \
+	  if [ $$$$st = failed ]; then echo "[check/$(1)] a capacity limit is exceeded: the chain stops here (see $(B)/check-$(1).txt)"; exit 1; fi; \
+	  echo ok > $$@; \
+	fi
+
+# Rehearse the test on the simulated system with the nonlinear compensation (Section 6.4).
+$(S)/rehearse-$(1): $(S)/check-$(1) $(S)/flow $(SYSTEM) | $(S) $(B)/rehearse
+	$$(call step,rehearse/$(1),simulate,$(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(REHEARSE_OPTS) --out $(B)/rehearse/$(1).h5 --plot $(B)/rehearse/$(1).png --force,$(B)/rehearse/$(1).h5 --max-rows 20000 --input $(B)/commands/$(1).txt --input $(SYSTEM),$(B)/commands/$(1).txt)
+endef
+$(foreach c,$(COMMANDS),$(eval $(call COMMAND_RULES,$(c))))
+
+commands: $(COMMANDS:%=$(S)/command-%)
+check: $(COMMANDS:%=$(S)/check-%)
+
+header: $(S)/header
+$(S)/header: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S)
+	$(call step,export/header,export header,$(B)/flow.csv --config $(SYSTEM) --out $(B)/eft_nonlinear.h --force,$(B)/eft_nonlinear.h --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
+
+compensator: $(S)/compensation $(S)/compensator
+$(S)/compensation: $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S)
+	$(call step,design/compensation,design compensation,--config $(SYSTEM) --out $(B)/compensation.json --force,$(B)/compensation.json --input $(SYSTEM))
+$(S)/compensator: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S) $(B)/compensator
+	$(call step,export/compensator,export compensator,--config $(SYSTEM) --flow $(B)/flow.csv --out-dir $(B)/compensator --force,$$(ls $(B)/compensator/* 2>/dev/null) --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
+
+rehearse: $(COMMANDS:%=$(S)/rehearse-%)
+
+STEP_STAMPS = $(S)/system $(S)/valve $(S)/flow $(S)/stiffness $(S)/damping $(S)/gain \
+	$(S)/flow-test $(S)/header $(S)/compensation $(S)/compensator \
+	$(COMMANDS:%=$(S)/command-%) $(COMMANDS:%=$(S)/check-%) $(COMMANDS:%=$(S)/rehearse-%)
+
+report: $(B)/report.html
+$(B)/report.html: $(STEP_STAMPS) | $(S)
+	@echo "[report] eft report $(STORE) --out $@"
+	@$(EFT) report $(STORE) --out $@ --force
+
+clean-pipeline:
+	rm -rf $(B)
+
+# -------------------------------------------------------------------------------------
+# Sample data: the synthetic lab runs of both pipelines, made by our simulator with a
+# known truth (`eft synth`, each run with a .truth.json beside it), plus the record.
+# -------------------------------------------------------------------------------------
+SAMPLE_PIPELINES := sdof-cart one-story
+
+sample-data: | $(STAMP)
+	$(PY) sample_data/make_synthetic_record.py --force
+	@for p in $(SAMPLE_PIPELINES); do $(MAKE) --no-print-directory sample-data-one PIPELINE=$$p || exit $$?; done
+
+.PHONY: sample-data-one
+sample-data-one: | $(STAMP)
+	@mkdir -p $(SD)
+	$(EFT) synth valve-sweep --config $(SYSTEM) $(SYNTH_VALVE_OPTS) --out $(VALVE_RUN) --force
+	@set -e; for a in $(FLOW_AMPLITUDES); do \
+	  echo "$(EFT) synth flow-run --config $(SYSTEM) --amplitude $$a $(SYNTH_FLOW_OPTS) --out $(SD)/flow_$${a}in.csv --force"; \
+	  $(EFT) synth flow-run --config $(SYSTEM) --amplitude $$a $(SYNTH_FLOW_OPTS) --out $(SD)/flow_$${a}in.csv --force; done
+	$(EFT) synth free-vibration --config $(SYSTEM) $(SYNTH_FREEVIB_OPTS) --out $(FREEVIB_RUN) --force
+	$(EFT) synth static-load --config $(SYSTEM) $(SYNTH_STATIC_OPTS) --out $(STATIC_RUN) --force

@@ -25,9 +25,13 @@ STORE = typer.Option(None, "--store", help="Also record the result in this campa
 
 def console():  # -> rich.console.Console
     """The rich console used for summaries (standard output, no colour when not a terminal)."""
+    import shutil
+
     from rich.console import Console
 
-    return Console(highlight=False, soft_wrap=True)
+    # Wide enough for the tables when output goes to a file or a pipe (make logs, tests).
+    width = max(shutil.get_terminal_size((130, 40)).columns, 100)
+    return Console(highlight=False, width=width)
 
 
 def fmt(value: Any, digits: int = 5) -> str:

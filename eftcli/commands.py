@@ -1,0 +1,430 @@
+"""Effective-force command files (Appendix 5) and their generation.
+
+The command file is what the lab's signal generator plays (Section 6.1.2)::
+
+    line 1        # a note (must begin with '#')
+    line 2        N, the number of data points
+    line 3        the time step, s
+    lines 4-10    blank
+    lines 11..10+N  the values, one per line (kip)
+
+The effective force of a ground acceleration a_g is ``P_eff = -m a_g`` (Eq. 1.2), kip
+for m in kip*s^2/in and a_g in in/s^2.  Records are linearly interpolated to the
+output step (0.002 s by default: nine points between the samples of a 0.02 s record,
+Section 6.1.2).  Every command starts and ends at exactly zero so that the actuator
+never sees a step: where the chosen segment does not, a cosine taper is applied at
+that end.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .constants import COMMAND_DT, G
+from .data import Provenance, Trace
+from .errors import FormatError, LimitExceededError, OptionError
+from .fileio import read_text, sha256_file, write_text
+
+#: Lines 4-10 of a command file are blank; values start on this line (1-based).
+FIRST_VALUE_LINE = 11
+
+
+# -- reading and writing ---------------------------------------------------------------------
+def read_command(path: str | os.PathLike[str]) -> Trace:
+    """Read an Appendix 5 command file.
+
+    Returns
+    -------
+    Trace
+        ``name="force"``, ``units="kip"``; the note line is the provenance description.
+
+    Raises
+    ------
+    FormatError
+        Naming the file and line: a first line without ``#``, a non-integer or
+        non-positive N, a non-positive or non-numeric time step, a non-blank line
+        among lines 4-10, a non-numeric or non-finite value, or a value count that
+        differs from N.
+    """
+    p = Path(path)
+    lines = read_text(p).splitlines()
+    if not lines or not lines[0].startswith("#"):
+        raise FormatError(f"{p}: line 1: a command file starts with a note beginning with '#'")
+    if len(lines) < 3:
+        raise FormatError(f"{p}: too short: expected N on line 2 and the time step on line 3")
+    n_text, dt_text = lines[1].strip(), lines[2].strip()
+    try:
+        n = int(n_text)
+    except ValueError:
+        raise FormatError(f"{p}: line 2: number of points must be an integer, got {n_text!r}") from None
+    if n < 2:
+        raise FormatError(f"{p}: line 2: number of points must be at least 2, got {n}")
+    try:
+        dt = float(dt_text)
+    except ValueError:
+        raise FormatError(f"{p}: line 3: time step must be a number (s), got {dt_text!r}") from None
+    if not (math.isfinite(dt) and dt > 0):
+        raise FormatError(f"{p}: line 3: time step must be positive, got {dt_text!r}")
+    for i in range(3, FIRST_VALUE_LINE - 1):
+        if i < len(lines) and lines[i].strip():
+            raise FormatError(f"{p}: line {i + 1}: lines 4-10 must be blank, got {lines[i].strip()!r}")
+    body = lines[FIRST_VALUE_LINE - 1 :]
+    values = np.empty(n)
+    count = 0
+    for j, raw in enumerate(body):
+        text = raw.strip()
+        lineno = FIRST_VALUE_LINE + j
+        if count >= n:
+            if text:
+                raise FormatError(f"{p}: line {lineno}: line 2 says N={n} but more values follow")
+            continue
+        if not text:
+            raise FormatError(f"{p}: line {lineno}: blank line inside the data (N={n})")
+        try:
+            v = float(text)
+        except ValueError:
+            raise FormatError(f"{p}: line {lineno}: not a number: {text!r}") from None
+        if not math.isfinite(v):
+            raise FormatError(f"{p}: line {lineno}: non-finite value {text!r}")
+        values[count] = v
+        count += 1
+    if count != n:
+        raise FormatError(f"{p}: line 2 says N={n} but the file holds {count} values")
+    prov = Provenance(str(p), sha256_file(p), lines[0][1:].strip())
+    return Trace(values, dt, "kip", name="force", provenance=prov)
+
+
+def format_command(trace: Trace, note: str) -> str:
+    """Return the Appendix 5 text of a force trace (values with 10 significant digits)."""
+    if trace.units != "kip":
+        raise OptionError(f"a command file holds forces in kip, got {trace.units}")
+    note_line = "# " + " ".join(note.split())  # one line: newlines in the note are folded
+    values = [_fmt_value(v) for v in trace.samples]
+    return "\n".join([note_line, str(trace.npts), repr(float(trace.dt)), *([""] * 7), *values]) + "\n"
+
+
+def _fmt_value(v: float) -> str:
+    return "0" if v == 0 else f"{v:.10g}"
+
+
+def write_command(path: str | os.PathLike[str], trace: Trace, note: str, overwrite: bool = False) -> Path:
+    """Write ``trace`` (kip) as an Appendix 5 command file, atomically.
+
+    Raises
+    ------
+    OutputExistsError
+        If ``path`` exists and ``overwrite`` is false.
+    """
+    return write_text(path, format_command(trace, note), overwrite)
+
+
+# -- generation ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CommandResult:
+    """An effective-force command and how it was made.
+
+    Attributes
+    ----------
+    trace : Trace
+        The command, kip, starting at t = 0 s.
+    scale : float
+        Factor applied to the record's accelerations.
+    pga : float
+        Peak ground acceleration of the scaled record segment, g.
+    mass : float
+        Structural mass, kip*s^2/in.
+    source_dt : float
+        Time step of the record, s.
+    start, end : float
+        Segment of the record used, s (record time).
+    tapered_start, tapered_end : bool
+        Whether a cosine taper was applied at that end.
+    taper : float
+        Taper length, s.
+    """
+
+    trace: Trace
+    scale: float
+    pga: float
+    mass: float
+    source_dt: float
+    start: float
+    end: float
+    tapered_start: bool
+    tapered_end: bool
+    taper: float
+
+    def note(self) -> str:
+        """The command file's note line (source, component, scale, mass, source dt)."""
+        prov = self.trace.provenance
+        desc = prov.description.split(" | ")
+        component = desc[1] if len(desc) > 1 else (desc[0] if desc[0] else "")
+        taper = ", ".join(e for e, t in (("start", self.tapered_start), ("end", self.tapered_end)) if t)
+        return (
+            f"eft make-command: P_eff = -m*a_g (kip); record {Path(prov.source).name}"
+            + (f" [{component}]" if component else "")
+            + f"; scale {self.scale:.6g}; PGA {self.pga:.4g} g; mass {self.mass:.6g} kip*s^2/in"
+            + f"; source dt {self.source_dt:g} s; segment {self.start:g}-{self.end:g} s"
+            + (f"; cosine taper {self.taper:g} s at {taper}" if taper else "")
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        """Summary as JSON-able values (units in the key names)."""
+        peak, t_peak = self.trace.peak()
+        return {
+            "npts": self.trace.npts,
+            "dt_s": self.trace.dt,
+            "duration_s": self.trace.duration,
+            "peak_force_kip": peak,
+            "peak_time_s": t_peak,
+            "pga_g": self.pga,
+            "scale": self.scale,
+            "mass_kip_s2_per_in": self.mass,
+            "source_dt_s": self.source_dt,
+            "segment_s": [self.start, self.end],
+            "tapered_start": self.tapered_start,
+            "tapered_end": self.tapered_end,
+            "taper_s": self.taper,
+        }
+
+
+def resample(record: Trace, dt: float, start: float, end: float) -> tuple[np.ndarray, float]:
+    """Linearly interpolate ``record`` onto the grid ``k * dt`` for start <= k dt <= end.
+
+    The grid is exact integer multiples of ``dt`` (record time).  When ``dt`` divides
+    the record's step and the record starts on the grid, positions are computed in
+    integers, so every source sample is reproduced exactly and the points in between
+    lie on the straight line between neighbours (Section 6.1.2).
+
+    Returns
+    -------
+    samples : numpy.ndarray
+        Interpolated values, record units.
+    t_first : float
+        Record time of the first output sample, s.
+    """
+    eps = 1e-9
+    k0 = math.ceil(start / dt - eps)
+    k1 = math.floor(end / dt + eps)
+    if k1 - k0 < 1:
+        raise OptionError(f"segment {start:g}-{end:g} s holds fewer than 2 points at dt = {dt:g} s")
+    k = np.arange(k0, k1 + 1)
+    a = record.samples
+    ratio = record.dt / dt
+    offset = record.t0 / dt
+    r, o = round(ratio), round(offset)
+    if abs(ratio - r) < 1e-9 * max(ratio, 1) and abs(offset - o) < 1e-9 * max(abs(offset), 1) and r >= 1:
+        j = k - o
+        i = np.minimum(j // r, a.size - 1)
+        frac = (j - i * r) / r
+        nxt = np.minimum(i + 1, a.size - 1)
+        out = a[i] + frac * (a[nxt] - a[i])
+        out[frac == 0] = a[i[frac == 0]]  # source samples reproduced bit for bit
+    else:
+        out = np.interp(k * dt, record.times(), a)
+    return out, k0 * dt
+
+
+def cosine_taper(n: int, dt: float, taper: float, at_start: bool, at_end: bool) -> np.ndarray:
+    """Weights 0.5 (1 - cos(pi t / taper)) over ``taper`` seconds at the chosen ends (1 elsewhere).
+
+    The weight is exactly 0 at the end sample and rises smoothly (zero slope at both
+    ends of the taper), so a tapered command starts and ends at exactly zero.
+    """
+    w = np.ones(n)
+    m = min(int(round(taper / dt)), n - 1)
+    if m >= 1:
+        ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(m + 1) / m))
+        if at_start:
+            w[: m + 1] = np.minimum(w[: m + 1], ramp)
+        if at_end:
+            w[n - m - 1 :] = np.minimum(w[n - m - 1 :], ramp[::-1])
+    return w
+
+
+def _apply_ends(samples: np.ndarray, dt: float, taper: float, what: str) -> tuple[np.ndarray, bool, bool]:
+    at_start, at_end = bool(samples[0] != 0.0), bool(samples[-1] != 0.0)
+    if not (at_start or at_end):
+        return samples, False, False
+    if taper <= 0:
+        end = "start" if at_start else "end"
+        raise OptionError(
+            f"--taper is 0 but the {what} does not {end} at zero "
+            f"({samples[0] if at_start else samples[-1]:.6g}): the actuator would see a step"
+        )
+    duration = (samples.size - 1) * dt
+    if taper > duration / 2:
+        raise OptionError(f"--taper {taper:g} s is longer than half the command ({duration:g} s)")
+    out = samples * cosine_taper(samples.size, dt, taper, at_start, at_end)
+    out[0] = 0.0 if at_start else out[0]
+    out[-1] = 0.0 if at_end else out[-1]
+    return out, at_start, at_end
+
+
+def make_command(
+    record: Trace,
+    *,
+    mass: float,
+    scale: float | None = None,
+    pga: float | None = None,
+    start: float | None = None,
+    end: float | None = None,
+    dt: float = COMMAND_DT,
+    taper: float = 0.5,
+    max_force: float | None = None,
+) -> CommandResult:
+    """Effective-force command ``P_eff = -m * a_g`` (Eq. 1.2) from a ground-motion record.
+
+    Parameters
+    ----------
+    record : Trace
+        Ground acceleration, in/s^2 (from :func:`eftcli.records.read_record`).
+    mass : float
+        Structural mass m, kip*s^2/in.
+    scale : float, optional
+        Factor on the accelerations (default 1).  Exclusive with ``pga``.
+    pga : float, optional
+        Target peak ground acceleration of the segment, g.  Exclusive with ``scale``.
+    start, end : float, optional
+        Segment of the record to use, s of record time (default: all of it).
+    dt : float
+        Output time step, s (default 0.002 s, Section 6.1.2).
+    taper : float
+        Cosine taper length, s, applied at an end where the segment is not zero.
+    max_force : float, optional
+        Refuse a command whose peak |force| exceeds this, kip.
+
+    Returns
+    -------
+    CommandResult
+
+    Raises
+    ------
+    OptionError
+        Non-positive mass, scale, pga or dt; both scale and pga; a segment outside
+        the record; a taper longer than half the segment.
+    LimitExceededError
+        If the peak force exceeds ``max_force``.
+    """
+    if record.units != "in/s^2":
+        raise OptionError(f"record must be an acceleration in in/s^2, got {record.units}")
+    if not (math.isfinite(mass) and mass > 0):
+        raise OptionError(f"mass must be positive (kip*s^2/in), got {mass!r}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise OptionError(f"--dt must be positive (s), got {dt!r}")
+    if scale is not None and pga is not None:
+        raise OptionError("give --scale or --pga, not both")
+    if taper < 0 or not math.isfinite(taper):
+        raise OptionError(f"--taper must be non-negative (s), got {taper!r}")
+    t_first, t_last = record.t0, record.t0 + record.duration
+    seg_start = t_first if start is None else float(start)
+    seg_end = t_last if end is None else float(end)
+    tol = 1e-9 * max(1.0, abs(t_last))
+    if seg_start < t_first - tol or seg_start >= t_last:
+        raise OptionError(f"--start {seg_start:g} s is outside the record ({t_first:g} to {t_last:g} s)")
+    if seg_end > t_last + tol or seg_end <= t_first:
+        raise OptionError(f"--end {seg_end:g} s is outside the record ({t_first:g} to {t_last:g} s)")
+    if seg_end <= seg_start:
+        raise OptionError(f"--end {seg_end:g} s must be after --start {seg_start:g} s")
+    acc, t0 = resample(record, dt, max(seg_start, t_first), min(seg_end, t_last))
+    peak_acc = float(np.max(np.abs(acc)))
+    if pga is not None:
+        if not (math.isfinite(pga) and pga > 0):
+            raise OptionError(f"--pga must be positive (g), got {pga!r}")
+        if peak_acc == 0:
+            raise OptionError("--pga cannot scale a record segment that is all zeros")
+        factor = pga * G / peak_acc
+    else:
+        factor = 1.0 if scale is None else float(scale)
+        if not (math.isfinite(factor) and factor > 0):
+            raise OptionError(f"--scale must be positive, got {scale!r}")
+    force = -mass * factor * acc  # P_eff = -m a_g, Eq. (1.2): kip
+    force, tap0, tap1 = _apply_ends(force, dt, taper, "segment")
+    trace = Trace(
+        force, dt, "kip", name="force",
+        provenance=record.provenance.with_step(
+            f"make-command: -m*a_g, m={mass:g} kip*s^2/in, scale={factor:g}, dt={dt:g} s"
+        ),
+    )
+    peak, _ = trace.peak()
+    if max_force is not None and abs(peak) > max_force:
+        raise LimitExceededError(
+            f"peak effective force {abs(peak):.4g} kip exceeds --max-force {max_force:g} kip"
+        )
+    return CommandResult(
+        trace, factor, factor * peak_acc / G, mass, record.dt, t0, t0 + trace.duration,
+        tap0, tap1, taper,
+    )
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A sinesweep command (Section 4.6) and whether its end needed a taper."""
+
+    trace: Trace
+    amplitude: float
+    f_max: float
+    tapered_end: bool
+    taper: float
+
+    def note(self) -> str:
+        """Command-file note line."""
+        return (
+            f"eft make-sweep: sinesweep {self.amplitude:g} kip, 0-{self.f_max:g} Hz over "
+            f"{self.trace.duration:g} s, A sin(2 pi (f_max/T) t^2/2)"
+            + (f"; cosine taper {self.taper:g} s at end" if self.tapered_end else "")
+        )
+
+
+def make_sweep(
+    amplitude: float, f_max: float = 10.0, duration: float = 32.0, dt: float = COMMAND_DT,
+    taper: float = 0.5,
+) -> SweepResult:
+    """Sinesweep force command ``A sin(2 pi (f_max/T) t^2 / 2)``, 0 <= t <= T (Section 4.6).
+
+    Parameters
+    ----------
+    amplitude : float
+        A, kip.
+    f_max : float
+        Frequency reached at t = T, Hz.
+    duration : float
+        T, s.
+    dt : float
+        Time step, s.
+    taper : float
+        Cosine taper at the end, s, used only when sin(pi f_max T) is not zero
+        (f_max T not an integer); the sweep always starts at exactly zero.
+    """
+    for name, v in (("--amplitude", amplitude), ("--f-max", f_max), ("--duration", duration), ("--dt", dt)):
+        if not (math.isfinite(v) and v > 0):
+            raise OptionError(f"{name} must be positive, got {v!r}")
+    n = int(round(duration / dt))
+    if abs(n * dt - duration) > 1e-9 * duration:
+        raise OptionError(f"--duration {duration:g} s is not a multiple of --dt {dt:g} s")
+    t = np.arange(n + 1) * dt
+    x = amplitude * np.sin(np.pi * (f_max / duration) * t**2)
+    tapered = False
+    if abs(x[-1]) <= 1e-9 * amplitude:
+        x[-1] = 0.0  # f_max * T is an integer: the sweep ends at a zero crossing
+    else:
+        x, _, tapered = _apply_ends(x, dt, taper, "sweep")
+    trace = Trace(x, dt, "kip", name="force", provenance=Provenance("eft make-sweep"))
+    return SweepResult(trace, amplitude, f_max, tapered, taper)
+
+
+def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided Fourier amplitude |FFT| * dt of a trace (units*s) against frequency (Hz)."""
+    spec = np.abs(np.fft.rfft(trace.samples)) * trace.dt
+    return np.fft.rfftfreq(trace.npts, trace.dt), spec
+
+
+__all__ = [
+    "CommandResult", "SweepResult", "format_command", "fourier_amplitude", "make_command",
+    "make_sweep", "read_command", "resample", "write_command", "cosine_taper", "sha256_file",
+]

@@ -1,0 +1,75 @@
+"""The root command: help, version, lazy imports, one place for errors."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+from typer.testing import CliRunner
+
+from eftcli import __version__
+from eftcli.cli.main import app
+
+runner = CliRunner()
+
+# A unit stated after a comma or in parentheses, e.g. "Peak force, kip." or "(s)".
+UNIT = re.compile(
+    r"(,|\()\s*(kip|in|in/s|in\^2|in\^3/s|s|ms|Hz|g|V|V/kip|V/in|ksi|gpm|1/V|%|fraction|dimensionless|-)(\b|[\s.,;)*/^])"
+)
+
+
+def test_version():
+    res = runner.invoke(app, ["--version"])
+    assert res.exit_code == 0 and __version__ in res.output
+
+
+def test_help_lists_commands():
+    res = runner.invoke(app, ["--help"])
+    assert res.exit_code == 0
+    for cmd in ("make-command", "make-sweep", "show", "config"):
+        assert cmd in res.output
+
+
+def test_every_command_help_works_and_states_units():
+    """`eft <cmd> --help` for every command and sub-command; options that take numbers state units."""
+    from typer.main import get_command
+
+    root = get_command(app)
+
+    def walk(cmd, path):
+        sub = getattr(cmd, "commands", None)
+        if sub:
+            for name, c in sub.items():
+                yield from walk(c, [*path, name])
+        else:
+            yield path, cmd
+
+    seen = 0
+    for path, cmd in walk(root, []):
+        res = runner.invoke(app, [*path, "--help"])
+        assert res.exit_code == 0, (path, res.output)
+        seen += 1
+        for p in cmd.params:
+            if getattr(p, "type", None) is not None and p.type.name == "float":
+                assert p.help and UNIT.search(p.help), f"eft {' '.join(path)} {p.opts}: help must state the unit: {p.help!r}"
+    assert seen >= 4
+
+
+def test_help_does_not_import_heavy_modules():
+    code = (
+        "import sys\n"
+        "from eftcli.cli.main import app\n"
+        "from typer.testing import CliRunner\n"
+        "r = CliRunner().invoke(app, ['--help'])\n"
+        "assert r.exit_code == 0\n"
+        "heavy = [m for m in ('scipy', 'pandas', 'matplotlib', 'h5py', 'numba') if m in sys.modules]\n"
+        "print(','.join(heavy))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"eft --help imported {out.stdout.strip()}"
+
+
+def test_unknown_command_is_exit_2():
+    res = runner.invoke(app, ["no-such-command"])
+    assert res.exit_code == 2

@@ -1,0 +1,228 @@
+"""Effective-force commands: sign and units of P_eff, interpolation, taper, the file format."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from eftcli.commands import (
+    cosine_taper,
+    format_command,
+    make_command,
+    make_sweep,
+    read_command,
+    resample,
+    write_command,
+)
+from eftcli.constants import G
+from eftcli.data import Trace
+from eftcli.errors import FormatError, LimitExceededError, OptionError, OutputExistsError
+
+GOLDEN = Path(__file__).parent / "golden"
+
+
+def _record(values, dt=0.02, t0=0.0):
+    return Trace(np.asarray(values, float) * G, dt, "in/s^2", name="ground_acceleration", t0=t0)
+
+
+def test_sign_and_units_of_effective_force():
+    # a_g = +0.1 g in the middle: P_eff = -m a_g = -0.04 * 0.1 * 386.1 kip.
+    rec = _record([0.0, 0.1, 0.0])
+    res = make_command(rec, mass=0.04, dt=0.02)
+    assert res.trace.units == "kip"
+    np.testing.assert_allclose(res.trace.samples, [0.0, -0.04 * 0.1 * G, 0.0])
+    assert res.tapered_start is False and res.tapered_end is False
+
+
+def test_interpolation_preserves_source_samples_and_is_linear_between():
+    rng = np.random.default_rng(1)
+    vals = np.concatenate([[0.0], rng.normal(0, 0.1, 50), [0.0]])
+    rec = _record(vals, dt=0.02)
+    res = make_command(rec, mass=1.0, dt=0.002)
+    out = res.trace.samples
+    a = rec.samples
+    assert res.trace.npts == (vals.size - 1) * 10 + 1  # nine points between samples
+    np.testing.assert_array_equal(out[::10], -a)  # source samples exactly on the grid
+    for i in range(vals.size - 1):
+        seg = out[10 * i : 10 * i + 11]
+        np.testing.assert_allclose(seg, -np.linspace(a[i], a[i + 1], 11), rtol=0, atol=1e-12)
+
+
+def test_grid_is_exact_multiples_of_dt():
+    rec = _record(np.sin(np.linspace(0, 3, 101)) * 0.1, dt=0.01)
+    t_samples, t0 = resample(rec, 0.002, 0.013, 0.5)
+    assert t0 == pytest.approx(0.014)
+    assert t_samples.size == int(round((0.5 - 0.014) / 0.002)) + 1
+
+
+def test_non_dividing_step_interpolates_linearly():
+    vals = np.zeros(21)
+    vals[1:-1] = np.sin(np.arange(1, 20))  # ends at t = 0.3 s, a multiple of 0.002 s
+    rec = _record(vals, dt=0.015)
+    res = make_command(rec, mass=1.0, dt=0.002, taper=0.0)
+    t = res.trace.times()
+    expected = -np.interp(t, rec.times(), rec.samples)
+    np.testing.assert_allclose(res.trace.samples, expected, atol=1e-12)
+
+
+def test_taper_makes_both_ends_exactly_zero():
+    vals = np.full(501, 0.2)
+    rec = _record(vals, dt=0.02)
+    res = make_command(rec, mass=0.04, start=1.0, end=9.0, taper=0.5)
+    s = res.trace.samples
+    assert s[0] == 0.0 and s[-1] == 0.0
+    assert res.tapered_start and res.tapered_end
+    # Beyond the taper the command is untouched; within it it rises monotonically.
+    n = int(0.5 / 0.002)
+    np.testing.assert_allclose(s[n:-n], -0.04 * 0.2 * G)
+    assert np.all(np.diff(np.abs(s[: n + 1])) >= 0)
+    # No step: the first increment is tiny compared with the level.
+    assert abs(s[1]) < 1e-4 * abs(s[n])
+
+
+def test_cosine_taper_shape():
+    w = cosine_taper(11, 0.1, 0.5, True, False)
+    np.testing.assert_allclose(w[:6], 0.5 * (1 - np.cos(np.pi * np.arange(6) / 5)))
+    assert np.all(w[6:] == 1)
+
+
+def test_zero_taper_with_nonzero_end_is_refused():
+    with pytest.raises(OptionError, match="step"):
+        make_command(_record([0.1, 0.2, 0.0]), mass=0.04, taper=0.0)
+
+
+def test_pga_and_scale():
+    rec = _record([0.0, 0.2, -0.4, 0.0])
+    res = make_command(rec, mass=0.04, pga=0.3)
+    assert res.pga == pytest.approx(0.3)
+    assert res.scale == pytest.approx(0.75)
+    assert np.max(np.abs(res.trace.samples)) == pytest.approx(0.04 * 0.3 * G)
+    res2 = make_command(rec, mass=0.04, scale=2.0)
+    assert res2.pga == pytest.approx(0.8)
+
+
+@pytest.mark.parametrize(
+    "kwargs,err,match",
+    [
+        ({"mass": 0.0}, OptionError, "mass must be positive"),
+        ({"mass": -1.0}, OptionError, "mass must be positive"),
+        ({"mass": 0.04, "scale": 1.0, "pga": 0.2}, OptionError, "not both"),
+        ({"mass": 0.04, "dt": 0.0}, OptionError, "--dt"),
+        ({"mass": 0.04, "start": 5.0}, OptionError, "outside the record"),
+        ({"mass": 0.04, "end": 99.0}, OptionError, "outside the record"),
+        ({"mass": 0.04, "start": 0.04, "end": 0.02}, OptionError, "after --start"),
+        ({"mass": 0.04, "scale": -1.0}, OptionError, "--scale"),
+        ({"mass": 0.04, "max_force": 1.0}, LimitExceededError, "exceeds --max-force"),
+    ],
+)
+def test_bad_make_command_arguments(kwargs, err, match):
+    rec = _record([0.0, 0.2, -0.4, 0.0])
+    with pytest.raises(err, match=match):
+        make_command(rec, **kwargs)
+
+
+def test_sweep_formula_and_ends():
+    res = make_sweep(0.5, 10.0, 32.0, 0.002)
+    t = res.trace.times()
+    np.testing.assert_allclose(res.trace.samples[:-1], 0.5 * np.sin(2 * np.pi * (10 / 32) * t[:-1] ** 2 / 2))
+    assert res.trace.samples[0] == 0.0 and res.trace.samples[-1] == 0.0
+    assert not res.tapered_end
+    odd = make_sweep(1.0, 10.25, 10.0, 0.002)
+    assert odd.tapered_end and odd.trace.samples[-1] == 0.0
+
+
+def test_golden_command_file(tmp_path):
+    """The Appendix 5 layout byte for byte, values compared with a tolerance."""
+    res = make_sweep(1.0, 10.0, 0.1, 0.002)
+    out = write_command(tmp_path / "sweep.txt", res.trace, res.note())
+    got = out.read_text().splitlines()
+    want = (GOLDEN / "sweep_small.txt").read_text().splitlines()
+    assert len(got) == len(want) == 10 + res.trace.npts
+    assert got[0].startswith("#") and got[0] == want[0]
+    assert got[1] == want[1] == "51" and float(got[2]) == float(want[2]) == 0.002
+    assert all(line == "" for line in got[3:10])
+    np.testing.assert_allclose([float(v) for v in got[10:]], [float(v) for v in want[10:]], rtol=1e-9, atol=1e-15)
+
+
+def test_values_keep_seven_significant_digits(tmp_path):
+    tr = Trace(np.array([0.0, 1.234567891, -2.3456789e-5, 0.0]), 0.002, "kip")
+    text = format_command(tr, "note")
+    vals = text.splitlines()[10:]
+    assert vals[0] == "0" and vals[-1] == "0"
+    assert float(vals[1]) == pytest.approx(1.234567891, rel=1e-9)
+    assert float(vals[2]) == pytest.approx(-2.3456789e-5, rel=1e-7)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-50, 50, allow_nan=False, allow_subnormal=False), min_size=2, max_size=60))
+def test_write_read_round_trip(tmp_path_factory, values):
+    tr = Trace(np.array(values), 0.002, "kip", name="force")
+    path = tmp_path_factory.mktemp("cmd") / "c.txt"
+    write_command(path, tr, "round trip # note")
+    back = read_command(path)
+    assert back.npts == tr.npts and back.dt == tr.dt
+    np.testing.assert_allclose(back.samples, tr.samples, rtol=1e-9, atol=1e-300)
+    assert back.provenance.description == "round trip # note"
+
+
+def test_write_refuses_overwrite(tmp_path):
+    tr = Trace(np.zeros(3), 0.002, "kip")
+    p = write_command(tmp_path / "c.txt", tr, "a")
+    with pytest.raises(OutputExistsError, match="--force"):
+        write_command(p, tr, "b")
+    write_command(p, tr, "b", overwrite=True)
+    assert read_command(p).provenance.description == "b"
+
+
+def _cmd(n="3", dt="0.002", blanks=7, values=("0", "1.5", "0"), first="# note"):
+    return "\n".join([first, n, dt, *[""] * blanks, *values]) + "\n"
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        (_cmd(first="note"), "line 1"),
+        (_cmd(n="x"), "line 2"),
+        (_cmd(n="1"), "at least 2"),
+        (_cmd(dt="-0.002"), "line 3"),
+        (_cmd(dt="abc"), "line 3"),
+        (_cmd(blanks=6), "N=3 but more values|line 10"),
+        (_cmd(values=("0", "abc", "0")), "line 12: not a number"),
+        (_cmd(values=("0", "nan", "0")), "line 12: non-finite"),
+        (_cmd(values=("0", "1")), "N=3 but the file holds 2"),
+        (_cmd(values=("0", "1", "0", "5")), "more values"),
+        (_cmd(values=("0", "", "1", "0")), "blank line inside"),
+    ],
+)
+def test_reader_rejects_broken_files(tmp_path, text, match):
+    p = tmp_path / "bad.txt"
+    p.write_text(text)
+    with pytest.raises(FormatError, match=match):
+        read_command(p)
+
+
+def test_reader_accepts_appendix5_example(tmp_path):
+    vals = ["0", "3.92699E-06", "1.5708E-05", "-0.125329338", "0"]
+    p = tmp_path / "a5.txt"
+    p.write_text(_cmd(n="5", values=vals, first="# sinesweep ..."))
+    tr = read_command(p)
+    assert tr.npts == 5 and tr.dt == 0.002 and tr.units == "kip"
+    assert tr.samples[1] == pytest.approx(3.92699e-06)
+
+
+def test_elcentro_command(elcentro):
+    from eftcli.records import read_record
+
+    rec = read_record(elcentro)
+    res = make_command(rec, mass=0.0399, dt=0.002)
+    assert res.trace.npts == 3999 * 5 + 1
+    # P_eff = -m a_g: the peak force has the opposite sign of the peak acceleration.
+    a_peak, t_a = rec.peak()
+    f_peak, t_f = res.trace.peak()
+    assert t_f == pytest.approx(t_a)
+    assert f_peak == pytest.approx(-0.0399 * a_peak, rel=1e-12)
+    assert res.trace.samples[0] == 0.0 and res.trace.samples[-1] == 0.0

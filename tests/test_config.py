@@ -1,0 +1,89 @@
+"""The system file: loading, derived quantities (Table 4.1 numbers) and validation errors."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from eftcli.config import SCHEMA, from_dict, load_system, readiness
+from eftcli.constants import G
+from eftcli.errors import ConfigError, MissingKeyError
+
+
+def test_table_4_1_system_derived_values(sdof_system):
+    cfg = load_system(sdof_system)
+    assert cfg.require("structure.mass") == pytest.approx(15.5 / G)
+    # K_a = V_t/(4 beta_e) = 12.73*10/400 = 0.3182 in^3/ksi (Section 4.3, Eq. 4.7)
+    assert cfg.require("actuator.compressibility") == pytest.approx(0.3182, abs=1e-3)
+    # K_v = 616 sqrt(2.65) = 1003 in^3/s (Eq. 4.7)
+    assert cfg.require("servovalve.flow_gain") == pytest.approx(1003, abs=0.5)
+    # Natural frequency of the cart about 1.56-1.6 Hz (Section 5.1)
+    assert 1.5 < cfg.natural_frequency_hz() < 1.65
+    assert cfg.require("structure.damping_ratio") == pytest.approx(0.030, abs=0.002)
+    assert cfg.spring == "precompressed"
+    assert cfg.sha256 and len(cfg.sha256) == 64
+    assert all(not missing for missing in readiness(cfg).values())
+
+
+def test_damping_from_ratio_and_back():
+    cfg = from_dict({"structure": {"mass": 0.04, "stiffness": 4.0, "damping_ratio": 0.05}})
+    c = cfg.require("structure.damping")
+    assert c == pytest.approx(2 * 0.05 * math.sqrt(4.0 * 0.04))
+    assert cfg.require("structure.damping_ratio") == 0.05
+
+
+def test_derived_valve_gain_and_delay():
+    cfg = from_dict({"servovalve": {"lvdt_gain": 90.91, "max_stroke": 0.11, "spool_area": 0.3044, "pilot_flow_gain": 0.644}})
+    assert cfg.require("servovalve.gain") == pytest.approx(0.1, rel=1e-3)  # Eq. 3.47
+    assert cfg.require("servovalve.delay") == pytest.approx(0.0052, abs=1e-4)  # Eq. 4.6: 5.2 ms
+
+
+def test_defaults():
+    cfg = from_dict({})
+    assert cfg.require("hydraulics.bulk_modulus") == 100.0
+    assert cfg.require("compensation.alpha") == 0.1
+    assert cfg.require("compensation.sample_period") == 0.0005
+    assert cfg.require("actuator.constant_leakage") == 0.0
+
+
+def test_missing_key_names_key_and_purpose():
+    cfg = from_dict({"structure": {"stiffness": 4.0}}, source="s.toml")
+    with pytest.raises(MissingKeyError, match=r"s.toml: \[structure\] mass .* required for make-command"):
+        cfg.require("structure.mass", "make-command")
+    assert not cfg.has("structure.mass")
+    assert cfg.optional("structure.mass") is None
+
+
+@pytest.mark.parametrize(
+    "data,match",
+    [
+        ({"structur": {}}, r"unknown table \[structur\]"),
+        ({"structure": {"mas": 1.0}}, r"unknown key \[structure\] mas"),
+        ({"structure": {"mass": -1.0}}, r"\[structure\] mass must be positive"),
+        ({"structure": {"mass": 0.0}}, r"\[structure\] mass must be positive"),
+        ({"structure": {"damping": float("nan")}}, r"\[structure\] damping must be finite"),
+        ({"structure": {"stiffness": float("inf")}}, r"\[structure\] stiffness must be finite"),
+        ({"actuator": {"area": "big"}}, r"\[actuator\] area must be a number"),
+        ({"actuator": {"area": True}}, r"\[actuator\] area must be a number"),
+        ({"structure": {"mass": 1.0, "weight": 386.1}}, "not both"),
+        ({"structure": {"stiffness_2": 2.0}}, "needs precompression"),
+        ({"structure": {"precompression": 1.0}}, "needs stiffness_2"),
+    ],
+)
+def test_invalid_values(data, match):
+    with pytest.raises(ConfigError, match=match):
+        from_dict(data)
+
+
+def test_malformed_toml_names_line(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[structure]\nmass = = 1\n")
+    with pytest.raises(ConfigError, match=r"bad.toml: invalid TOML.*line 2"):
+        load_system(p)
+
+
+def test_schema_every_key_has_a_unit():
+    for table, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            assert spec.unit, f"{table}.{key}"
