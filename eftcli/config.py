@@ -374,7 +374,7 @@ STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
         "servovalve.lvdt_gain", "servovalve.max_stroke", "controller.force_conversion",
     ),
     "design flow-test": (
-        "actuator.area", "servovalve.flow_gain", "servovalve.gain", "controller.p_gain",
+        "actuator.area", "servovalve.flow_gain", "servovalve.gain",
         "controller.displacement_conversion",
     ),
     "design compensation": (
@@ -383,7 +383,8 @@ STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
         "compensation.velocity_sensitivity",
     ),
     "check": (
-        "structure.mass", "structure.stiffness", "actuator.area", "actuator.capacity",
+        "structure.mass", "structure.stiffness", "structure.damping", "structure.friction",
+        "servovalve.flow_gain", "actuator.area", "actuator.capacity",
         "servovalve.rated_flow", "servovalve.rated_pressure", "hydraulics.supply_pressure",
         "controller.force_conversion",
     ),

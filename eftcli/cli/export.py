@@ -1,9 +1,158 @@
-"""`eft` commands of this step (being built)."""
+"""`eft export header|compensator`: the hand-off to the real-time DSP (Appendix 6)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
+
+from .common import CONFIG, FORCE, STORE, command_line, note, print_table
+
+
+def header(
+    flow_table: Path = typer.Argument(
+        ..., help="Identified flow table CSV (spool fraction -1..1, flow in^3/s)."
+    ),
+    config: Path = CONFIG,
+    out: Path = typer.Option(
+        Path("eft_nonlinear.h"), "--out", "-o", help="Header file to write (C source)."
+    ),
+    store: Path | None = STORE,
+    force: bool = FORCE,
+) -> None:
+    """Write a drop-in eft_nonlinear.h (Appendix 6) from a flow table and the system file."""
+    from ..config import load_system
+    from ..export.header import export_header
+    from ..fileio import check_output
+    from ..flowtable import read_flow_table
+
+    check_output(out, force)
+    cfg = load_system(config)
+    curve = read_flow_table(flow_table)
+    res = export_header(curve, cfg, out, force)
+    print_table(
+        f"DSP header {out}",
+        [
+            ("MAXPTS (flow-table points)", res.npts, "-"),
+            ("DT (sample period)", res.sample_period * 1e3, "ms"),
+            ("V_SENS (velocity sensitivity)", res.velocity_sensitivity, "V/(in/s)"),
+            ("Tl_DEF", res.tl_def * 1e3, "ms"),
+            ("Tl = Tl_DEF/(1-ALPHA) = T_ld", res.lead_time * 1e3, "ms"),
+        ],
+    )
+    note(f"wrote {out}")
+    if store is not None:
+        from ..store import record_result
+
+        record_result(
+            store,
+            "export/header",
+            res.to_dict(),
+            units={
+                "sample_period": "s",
+                "lead_time": "s",
+                "tl_def": "s",
+                "velocity_sensitivity": "V/(in/s)",
+            },
+            inputs=[flow_table, config],
+            outputs=[out],
+            command_line=command_line(),
+        )
+
+
+def compensator(
+    config: Path = CONFIG,
+    flow: Path | None = typer.Option(
+        None,
+        "--flow",
+        help="Identified flow table CSV (spool fraction, flow in^3/s); default linear K_v.",
+    ),
+    out_dir: Path = typer.Option(
+        ..., "--out-dir", help="Directory for eft_compensator.h/.c and eft_compensator_params.c."
+    ),
+    mode: str = typer.Option(
+        "nonlinear",
+        "--mode",
+        help="Compensation: nonlinear (Section 6.4), linear (Section 6.3) or none.",
+    ),
+    beyond: str = typer.Option(
+        "clamp",
+        "--beyond",
+        help="Beyond the flow table: clamp (hold +-1) or extrapolate; both counted.",
+    ),
+    level: float = typer.Option(1.0, "--level", help="Compensation level (fraction; 1 = full)."),
+    offset_time: float = typer.Option(
+        10.0, "--offset-time", help="Initial offset averaging time (s); 10 s in Section 6.4."
+    ),
+    command_gain: float = typer.Option(
+        1.0, "--command-gain", help="Factor on the command voltage (-); Appendix 6 used 1.02."
+    ),
+    spool_full_scale: float = typer.Option(
+        10.0, "--spool-full-scale", help="Spool signal at full opening (V)."
+    ),
+    delay: float | None = typer.Option(
+        None, "--delay", help="Servovalve delay T_d to compensate (s); default [servovalve] delay."
+    ),
+    store: Path | None = STORE,
+    force: bool = FORCE,
+) -> None:
+    """Write a portable C99 compensator (step function over a state struct) for the DSP."""
+    from ..config import load_system
+    from ..export.compensator import export_compensator
+    from ..flowtable import read_flow_table
+
+    cfg = load_system(config)
+    curve = None if flow is None else read_flow_table(flow)
+    res = export_compensator(
+        cfg,
+        curve,
+        out_dir,
+        mode=mode,
+        beyond=beyond,
+        level=level,
+        offset_time=offset_time,
+        command_gain=command_gain,
+        spool_full_scale=spool_full_scale,
+        delay=delay,
+        overwrite=force,
+    )
+    c_cur, c_in, c_out = res.lead_coefficients
+    print_table(
+        f"C compensator in {out_dir}",
+        [
+            ("mode", res.mode, ""),
+            ("beyond the table", res.beyond, ""),
+            ("lead time T_ld", res.lead_time * 1e3, "ms"),
+            ("sample period", res.sample_period * 1e3, "ms"),
+            ("c_cur", c_cur, "-"),
+            ("c_in", c_in, "-"),
+            ("c_out", c_out, "-"),
+            ("offset samples", res.offset_samples, "-"),
+            ("flow-table points", res.npts, "-"),
+        ],
+    )
+    for f in res.files:
+        note(f"wrote {f}")
+    if store is not None:
+        from ..store import record_result
+
+        record_result(
+            store,
+            "export/compensator",
+            res.to_dict(),
+            units={"lead_time": "s", "sample_period": "s"},
+            inputs=[config] + ([flow] if flow is not None else []),
+            outputs=list(res.files),
+            command_line=command_line(),
+        )
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add ``eft export ...`` to the root app."""
+    grp = typer.Typer(
+        help="Hand-off to the real-time DSP: eft_nonlinear.h and a portable C compensator.",
+        no_args_is_help=True,
+    )
+    grp.command("header")(header)
+    grp.command("compensator")(compensator)
+    app.add_typer(grp, name="export")

@@ -1,0 +1,271 @@
+"""Match test and equipment capacity (Appendix 3), the check behind ``eft check``.
+
+For an effective-force command F(t) (kip) and a system file:
+
+1. peak |F| against 50% of the actuator load capacity;
+2. peak |x'| of the expected structural response (:func:`eftcli.response.expected_response`,
+   Newmark-beta with Newton-Raphson, Section 2.1) against 80% of the servovalve flow
+   capacity over the piston area;
+3. the spool opening each instant requires, from Eq. (6.1) with compressibility and leakage
+   omitted, A x' = Q(x_v) sqrt(1 - sign(x_v) P_L / P_s) with P_L = F / A, inverted through
+   the flow curve (or Q = K_v x_v without one), against 60%.  Appendix 3 sets this limit
+   "if the maximum force likely happens at the same moment as the maximum velocity"; the
+   required opening already combines force and velocity at every instant, so it is checked
+   over the whole record;
+4. the command voltage C_F |F| against the +-10 V of the signal path;
+5. the structural damping ratio against the 2% minimum of Section 8.5.2.
+
+A limit exceeded is a verdict, not an error: :class:`CapacityCheck.passed` is False and the
+command line exits with code 1.  Bad input raises :class:`~eftcli.errors.EftError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import SystemConfig
+from ..data import Trace
+from ..flowtable import FlowCurve
+from .compensation import capacities
+
+_PURPOSE = "the capacity check (eft check)"
+
+#: Limits of Appendix 3 and Section 8.5.2.
+FORCE_FRACTION = 0.5
+VELOCITY_FRACTION = 0.8
+MAX_SPOOL_OPENING = 0.6
+MAX_COMMAND_VOLTAGE = 10.0  # V
+MIN_DAMPING_RATIO = 0.02
+
+
+@dataclass(frozen=True)
+class CheckItem:
+    """One line of the capacity check.
+
+    Attributes
+    ----------
+    name : str
+        What is checked (e.g. ``"peak effective force"``).
+    value : float
+        Demand, in ``unit``.
+    limit : float
+        Limit, in ``unit``.
+    unit : str
+        Unit of value and limit.
+    kind : str
+        ``"max"`` (value must not exceed limit) or ``"min"`` (value must reach limit).
+    time : float or None
+        Time of the demand, s (``None`` for properties such as damping).
+    rule : str
+        The rule and its source.
+    """
+
+    name: str
+    value: float
+    limit: float
+    unit: str
+    kind: str
+    time: float | None
+    rule: str
+
+    @property
+    def margin(self) -> float:
+        """Relative margin: (limit - value)/limit for ``"max"``, (value - limit)/limit for ``"min"``; < 0 fails."""
+        if self.kind == "max":
+            return (
+                (self.limit - self.value) / self.limit if math.isfinite(self.value) else -math.inf
+            )
+        return (self.value - self.limit) / self.limit
+
+    @property
+    def passed(self) -> bool:
+        """True when the limit is respected."""
+        return self.margin >= 0.0
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary (an unbounded demand is written as the string ``"inf"``)."""
+        return {
+            "name": self.name,
+            "value": self.value if math.isfinite(self.value) else "inf",
+            "limit": self.limit,
+            "unit": self.unit,
+            "kind": self.kind,
+            "time": self.time,
+            "rule": self.rule,
+            "margin": self.margin if math.isfinite(self.margin) else "-inf",
+            "passed": self.passed,
+        }
+
+
+@dataclass(frozen=True)
+class CapacityCheck:
+    """Result of :func:`check_capacity`.
+
+    Attributes
+    ----------
+    items : tuple of CheckItem
+        The five checks in the order of Appendix 3.
+    actuator_capacity : float
+        kip.
+    flow_capacity : float
+        in^3/s.
+    peak_displacement : float
+        Peak |x| of the expected response, in.
+    required_spool : numpy.ndarray
+        Required spool opening at each sample, fraction (may exceed 1 or be infinite where
+        the force exceeds what the supply pressure can hold).
+    flow_curve : str
+        Source of the flow curve used (``"linear K_v"`` when none was given).
+    """
+
+    items: tuple[CheckItem, ...]
+    actuator_capacity: float
+    flow_capacity: float
+    peak_displacement: float
+    required_spool: np.ndarray
+    flow_curve: str
+
+    @property
+    def passed(self) -> bool:
+        """True when every check passes."""
+        return all(i.passed for i in self.items)
+
+    @property
+    def verdict(self) -> str:
+        """``"pass"`` or ``"fail"``."""
+        return "pass" if self.passed else "fail"
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary (kip, in, in/s, in^3/s, V)."""
+        return {
+            "verdict": self.verdict,
+            "actuator_capacity": self.actuator_capacity,
+            "flow_capacity": self.flow_capacity,
+            "peak_displacement": self.peak_displacement,
+            "flow_curve": self.flow_curve,
+            "checks": [i.to_dict() for i in self.items],
+        }
+
+
+def required_spool(
+    force: np.ndarray, velocity: np.ndarray, area: float, supply_pressure: float, curve: FlowCurve
+) -> np.ndarray:
+    """Spool opening that Eq. (6.1) requires at each instant, fraction.
+
+    Q(x_v) = A x' / sqrt(1 - sign(x') F / (A P_s)) (the opening has the sign of the flow),
+    then x_v = Q^-1 by the flow curve, extended linearly beyond its ends.  Where
+    sign(x') F >= A P_s no opening can pass the flow: the result is +-inf there.
+    """
+    v = np.asarray(velocity, dtype=float)
+    f = np.asarray(force, dtype=float)
+    sgn = np.where(v >= 0, 1.0, -1.0)
+    root = 1.0 - sgn * f / (area * supply_pressure)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(root > 0, area * v / np.sqrt(np.where(root > 0, root, 1.0)), sgn * np.inf)
+    q = np.where(v == 0.0, 0.0, q)
+    finite = np.isfinite(q)
+    x = np.where(finite, 0.0, q)
+    x[finite] = curve.spool_for(q[finite], beyond="extrapolate")
+    return x
+
+
+def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = None) -> CapacityCheck:
+    """Run the Appendix 3 capacity check of an effective-force command.
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+        Needs the structure (mass, stiffness, damping), ``actuator.area``,
+        ``actuator.capacity`` (or the supply pressure), ``servovalve.rated_flow``,
+        ``servovalve.rated_pressure``, ``hydraulics.supply_pressure``,
+        ``controller.force_conversion`` and, without ``flow``, ``servovalve.flow_gain``.
+    force : Trace
+        The effective force command, kip.
+    flow : FlowCurve, optional
+        Identified no-load flow curve; default the linear K_v x_v (Eq. 3.45).
+
+    Returns
+    -------
+    CapacityCheck
+    """
+    from ..response import expected_response
+
+    caps = capacities(cfg, _PURPOSE)
+    area = cfg.require("actuator.area", _PURPOSE)
+    p_s = cfg.require("hydraulics.supply_pressure", _PURPOSE)
+    c_f = cfg.require("controller.force_conversion", _PURPOSE)
+    zeta = cfg.require("structure.damping_ratio", _PURPOSE)
+    if flow is None:
+        curve = FlowCurve.linear(cfg.require("servovalve.flow_gain", _PURPOSE))
+        curve_name = "linear K_v"
+    else:
+        curve, curve_name = flow, flow.provenance.source
+    resp = expected_response(cfg, force)
+    f = np.asarray(force.samples, dtype=float)
+    t = force.times()
+    f_peak, t_f = force.peak()
+    k_v = int(np.argmax(np.abs(resp.velocity)))
+    xv = required_spool(f, resp.velocity, area, p_s, curve)
+    k_x = int(np.argmax(np.abs(xv)))
+    items = (
+        CheckItem(
+            "peak effective force",
+            abs(f_peak),
+            caps.max_force,
+            "kip",
+            "max",
+            t_f,
+            f"50% of the actuator capacity {caps.actuator_capacity:.4g} kip ({caps.actuator_capacity_source}), Appendix 3",
+        ),
+        CheckItem(
+            "peak structural velocity",
+            float(abs(resp.velocity[k_v])),
+            caps.max_velocity,
+            "in/s",
+            "max",
+            float(t[k_v]),
+            f"80% of the flow capacity {caps.flow_capacity:.4g} in^3/s over A = {area:g} in^2, Appendix 3",
+        ),
+        CheckItem(
+            "required spool opening",
+            float(abs(xv[k_x])),
+            MAX_SPOOL_OPENING,
+            "-",
+            "max",
+            float(t[k_x]),
+            f"Eq. 6.1 with {curve_name}; 60% limit, Appendix 3 and Section 4.2.5",
+        ),
+        CheckItem(
+            "command voltage",
+            abs(f_peak) * c_f,
+            MAX_COMMAND_VOLTAGE,
+            "V",
+            "max",
+            t_f,
+            f"C_F = {c_f:g} V/kip times the peak force; +-10 V signal range",
+        ),
+        CheckItem(
+            "structural damping ratio",
+            zeta,
+            MIN_DAMPING_RATIO,
+            "-",
+            "min",
+            None,
+            "at least 2% of critical for a stable EFT test, Section 8.5.2 and Appendix 3",
+        ),
+    )
+    xv.setflags(write=False)
+    return CapacityCheck(
+        items,
+        caps.actuator_capacity,
+        caps.flow_capacity,
+        resp.peaks()["displacement"],
+        xv,
+        curve_name,
+    )
+
+
+__all__ = ["CapacityCheck", "CheckItem", "check_capacity", "required_spool"]

@@ -1,0 +1,386 @@
+"""Constants of the velocity feedback compensation for the DSP (Sections 5.2, 5.4.1, 6.3).
+
+* :func:`lead_coefficients` - the discrete phase-lead network, Eq. (6.3)/(6.4).
+* :func:`lead_time` - the lead time T_ld = T_d / (1 - alpha), Eq. (5.6), less the
+  controller's own lead G_d / G_p (Section 5.4.1).
+* :func:`design_compensation` - everything ``eft design compensation`` reports: K_c
+  (Eq. 6.2), T_ld, the lead coefficients, the low-frequency tracking error RF
+  (Eq. 5.4), K_v (Eq. 4.7), the servovalve delay model (Eq. 4.6) and the equipment
+  capacities of Appendix 3.
+
+Units: s, in^2, in^3/s, ksi, kip, V.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from ..config import SystemConfig
+from ..constants import GPM
+from ..errors import ConfigError, OptionError
+
+_PURPOSE = "the compensation design (eft design compensation)"
+
+
+def lead_coefficients(
+    t_lead: float, alpha: float, sample_period: float
+) -> tuple[float, float, float]:
+    """Coefficients of the discrete phase-lead network, Eq. (6.3)/(6.4).
+
+    The continuous network (T_ld s + 1) / (alpha T_ld s + 1) (Eq. 2.34) discretised
+    with the trapezoid (Tustin) rule at sample period T gives
+
+        y_k = c_cur u_k + c_in u_{k-1} + c_out y_{k-1},
+
+    with c_cur = (T + 2 T_ld)/(T + 2 alpha T_ld), c_in = (T - 2 T_ld)/(T + 2 alpha T_ld)
+    and c_out = -(T - 2 alpha T_ld)/(T + 2 alpha T_ld) (Eq. 6.4).
+
+    Parameters
+    ----------
+    t_lead : float
+        Lead time T_ld, s (> 0).
+    alpha : float
+        Lead constant alpha (0 < alpha < 1), -.
+    sample_period : float
+        DSP sample period T, s (> 0).
+
+    Returns
+    -------
+    (c_cur, c_in, c_out) : tuple of float
+        Dimensionless; their DC gain (c_cur + c_in)/(1 - c_out) is 1.
+
+    Raises
+    ------
+    OptionError
+        For a non-positive lead time or sample period or alpha outside (0, 1).
+    """
+    if not (math.isfinite(t_lead) and t_lead > 0):
+        raise OptionError(f"lead time T_ld must be positive, got {t_lead!r} s")
+    if not (math.isfinite(alpha) and 0 < alpha < 1):
+        raise OptionError(f"lead constant alpha must lie in (0, 1), got {alpha!r}")
+    if not (math.isfinite(sample_period) and sample_period > 0):
+        raise OptionError(f"sample period T must be positive, got {sample_period!r} s")
+    t = sample_period
+    den = t + 2.0 * alpha * t_lead
+    return (t + 2.0 * t_lead) / den, (t - 2.0 * t_lead) / den, -(t - 2.0 * alpha * t_lead) / den
+
+
+def controller_lead(cfg: SystemConfig) -> float:
+    """Lead time of the PD controller, G_d / G_p, s (Section 5.4.1); 0 when G_d = 0."""
+    g_d = cfg.require("controller.d_gain", _PURPOSE)
+    if g_d == 0.0:
+        return 0.0
+    return g_d / cfg.require("controller.p_gain", "the controller lead G_d/G_p")
+
+
+def lead_time(cfg: SystemConfig, delay: float | None = None) -> float:
+    """Lead time of the phase-lead network, s: T_ld = T_d / (1 - alpha) - G_d / G_p.
+
+    Eq. (5.6) gives T_ld = T_d / (1 - alpha) for a servovalve delay T_d; Section 5.4.1
+    reduces it by the lead the PD controller already provides, G_d / G_p.  (With
+    T_d = 5 ms, alpha = 0.1 and G_d = 0 this is the 5.6 ms of Appendix 6,
+    ``Tl = Tl_DEF/(1-ALPHA)``.)
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+        Uses ``servovalve.delay`` (unless ``delay`` is given), ``compensation.alpha``,
+        ``controller.d_gain`` and, when G_d > 0, ``controller.p_gain``.
+    delay : float, optional
+        Servovalve response delay T_d to compensate, s; overrides the system file.
+
+    Raises
+    ------
+    ConfigError
+        When the result is not positive (the controller lead exceeds the delay).
+    """
+    t_d = cfg.require("servovalve.delay", _PURPOSE) if delay is None else float(delay)
+    if not (math.isfinite(t_d) and t_d > 0):
+        raise OptionError(f"servovalve delay T_d must be positive, got {t_d!r} s")
+    alpha = cfg.require("compensation.alpha", _PURPOSE)
+    if not alpha < 1:
+        raise ConfigError(f"{cfg.source}: [compensation] alpha must be below 1, got {alpha:g}")
+    t_ld = t_d / (1.0 - alpha) - controller_lead(cfg)
+    if t_ld <= 0:
+        raise ConfigError(
+            f"{cfg.source}: lead time T_ld = T_d/(1-alpha) - G_d/G_p = {t_ld:g} s is not positive; "
+            "[controller] d_gain is too large for [servovalve] delay"
+        )
+    return t_ld
+
+
+def compensation_gain(cfg: SystemConfig) -> float:
+    """Combined gain of the linear compensation loop, K_c = A / (S_v K_v K_s G_p), Eq. (6.2).
+
+    Units: in^2 / ((V per in/s) (in^3/s) (1/V)) = dimensionless (V out per V of velocity signal).
+    """
+    a = cfg.require("actuator.area", _PURPOSE)
+    s_v = cfg.require("compensation.velocity_sensitivity", _PURPOSE)
+    k_v = cfg.require("servovalve.flow_gain", _PURPOSE)
+    k_s = cfg.require("servovalve.gain", _PURPOSE)
+    g_p = cfg.require("controller.p_gain", _PURPOSE)
+    return a / (s_v * k_v * k_s * g_p)
+
+
+def tracking_error(cfg: SystemConfig) -> float:
+    """Low-frequency force tracking error RF = C_l / (C_l + A K_v C_F K_s G_p), Eq. (5.4), fraction."""
+    g = (
+        cfg.require("actuator.area", _PURPOSE)
+        * cfg.require("servovalve.flow_gain", _PURPOSE)
+        * cfg.require("controller.force_conversion", _PURPOSE)
+        * cfg.require("servovalve.gain", _PURPOSE)
+        * cfg.require("controller.p_gain", _PURPOSE)
+    )
+    c_l = cfg.require("actuator.leakage", _PURPOSE)
+    return 1.0 - g / (c_l + g)
+
+
+@dataclass(frozen=True)
+class Capacities:
+    """Equipment capacities of Appendix 3 ("Match Test and Equipment Capacity").
+
+    ``hydraulics.supply_pressure`` is the effective pressure drop across the valve, already
+    about 90% of the gauge supply (Sections 4.2.4, 7.1.2), so Appendix 3's
+    Q_rated sqrt(0.9 P_gauge / P_rated) is Q_rated sqrt(P_s / P_rated) here (147 gpm,
+    564 in^3/s for the thesis system) and its "90% of the supply pressure times the piston
+    area" is P_s A.
+
+    Attributes
+    ----------
+    actuator_capacity : float
+        Load capacity, kip (``actuator.capacity`` or P_s A).
+    actuator_capacity_source : str
+        ``"system file"`` or ``"P_s A"``.
+    flow_capacity : float
+        Servovalve flow capacity, in^3/s.
+    flow_capacity_gpm : float
+        The same in gpm.
+    max_force : float
+        50% of the actuator capacity, kip: the limit on the peak effective force.
+    max_velocity : float
+        80% of the flow capacity over the piston area, in/s: the limit on the peak velocity.
+    max_spool_opening : float
+        0.6: the limit on the spool opening when peak force and velocity coincide.
+    """
+
+    actuator_capacity: float
+    actuator_capacity_source: str
+    flow_capacity: float
+    flow_capacity_gpm: float
+    max_force: float
+    max_velocity: float
+    max_spool_opening: float = 0.6
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary (kip, in^3/s, gpm, in/s)."""
+        return asdict(self)
+
+
+def capacities(cfg: SystemConfig, purpose: str = "the capacity check") -> Capacities:
+    """Actuator and servovalve capacities and the Appendix 3 test limits (see :class:`Capacities`)."""
+    a = cfg.require("actuator.area", purpose)
+    p_s = cfg.require("hydraulics.supply_pressure", purpose)
+    if cfg.given("actuator.capacity") is not None:
+        cap, src = cfg.require("actuator.capacity", purpose), "system file"
+    else:
+        cap, src = p_s * a, "P_s A"
+    q_rated = cfg.require("servovalve.rated_flow", purpose) * GPM  # in^3/s
+    p_rated = cfg.require("servovalve.rated_pressure", purpose)
+    q_cap = q_rated * math.sqrt(p_s / p_rated)
+    return Capacities(
+        actuator_capacity=cap,
+        actuator_capacity_source=src,
+        flow_capacity=q_cap,
+        flow_capacity_gpm=q_cap / GPM,
+        max_force=0.5 * cap,
+        max_velocity=0.8 * q_cap / a,
+    )
+
+
+@dataclass(frozen=True)
+class ValveModel:
+    """Second-order servovalve seen as a delay, Eq. (4.6): T_d = 2 zeta/omega_n = A_v/(K_3 K_vp).
+
+    Attributes
+    ----------
+    delay : float
+        T_d, s.
+    natural_frequency_hz : float
+        f_n = sqrt(K_3 K_vp / (tau A_v)) / (2 pi), Hz.
+    damping_ratio : float
+        zeta = T_d omega_n / 2, -.
+    """
+
+    delay: float
+    natural_frequency_hz: float
+    damping_ratio: float
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-ready dictionary (s, Hz, -)."""
+        return asdict(self)
+
+
+def valve_model(cfg: SystemConfig) -> ValveModel:
+    """The servovalve delay, natural frequency and damping of Eq. (4.6) from the pilot-stage keys."""
+    purpose = "the servovalve delay of Eq. 4.6"
+    a_v = cfg.require("servovalve.spool_area", purpose)
+    k_3 = cfg.require("servovalve.lvdt_gain", purpose)
+    k_vp = cfg.require("servovalve.pilot_flow_gain", purpose)
+    tau = cfg.require("servovalve.pilot_time_constant", purpose)
+    t_d = a_v / (k_3 * k_vp)
+    if tau <= 0:
+        raise ConfigError(
+            f"{cfg.source}: [servovalve] pilot_time_constant must be positive for Eq. 4.6"
+        )
+    w_n = math.sqrt(k_3 * k_vp / (tau * a_v))
+    return ValveModel(t_d, w_n / (2 * math.pi), 0.5 * t_d * w_n)
+
+
+@dataclass(frozen=True)
+class CompensationDesign:
+    """The constants the DSP needs (``eft design compensation``).
+
+    Attributes
+    ----------
+    compensation_gain : float
+        K_c = A / (S_v K_v K_s G_p), Eq. (6.2), -.
+    delay : float
+        Servovalve response delay T_d compensated, s.
+    alpha : float
+        Lead constant alpha, -.
+    controller_lead : float
+        G_d / G_p, s (Section 5.4.1).
+    lead_time : float
+        T_ld = T_d/(1 - alpha) - G_d/G_p, s (Eq. 5.6).
+    sample_period : float
+        DSP sample period T, s.
+    lead_coefficients : tuple of float
+        (c_cur, c_in, c_out) of Eq. (6.4), -.
+    tracking_error : float
+        RF of Eq. (5.4), fraction.
+    flow_gain : float
+        Initial no-load flow gain K_v, in^3/s (Eq. 4.7).
+    valve_gain : float
+        K_s, 1/V.
+    p_gain : float
+        G_p, -.
+    valve_model : ValveModel or None
+        Eq. (4.6) from the pilot-stage keys; ``None`` when the system file lacks them.
+    capacities : Capacities or None
+        Appendix 3 capacities; ``None`` when the system file lacks the rated flow or pressures.
+    """
+
+    compensation_gain: float
+    delay: float
+    alpha: float
+    controller_lead: float
+    lead_time: float
+    sample_period: float
+    lead_coefficients: tuple[float, float, float]
+    tracking_error: float
+    flow_gain: float
+    valve_gain: float
+    p_gain: float
+    valve_model: ValveModel | None
+    capacities: Capacities | None
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary; units in :data:`COMPENSATION_UNITS`."""
+        c_cur, c_in, c_out = self.lead_coefficients
+        return {
+            "compensation_gain": self.compensation_gain,
+            "delay": self.delay,
+            "alpha": self.alpha,
+            "controller_lead": self.controller_lead,
+            "lead_time": self.lead_time,
+            "sample_period": self.sample_period,
+            "lead_coefficients": {"c_cur": c_cur, "c_in": c_in, "c_out": c_out},
+            "tracking_error": self.tracking_error,
+            "flow_gain": self.flow_gain,
+            "valve_gain": self.valve_gain,
+            "p_gain": self.p_gain,
+            "valve_model": None if self.valve_model is None else self.valve_model.to_dict(),
+            "capacities": None if self.capacities is None else self.capacities.to_dict(),
+        }
+
+
+#: Units of the scalar keys of :meth:`CompensationDesign.to_dict`.
+COMPENSATION_UNITS = {
+    "compensation_gain": "-",
+    "delay": "s",
+    "alpha": "-",
+    "controller_lead": "s",
+    "lead_time": "s",
+    "sample_period": "s",
+    "tracking_error": "-",
+    "flow_gain": "in^3/s",
+    "valve_gain": "1/V",
+    "p_gain": "-",
+}
+
+
+def design_compensation(cfg: SystemConfig, delay: float | None = None) -> CompensationDesign:
+    """Compute the compensation constants of Sections 5.4.1 and 6.3 for a system file.
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+        Needs ``actuator.area``, ``actuator.leakage``, ``servovalve.flow_gain``,
+        ``servovalve.gain``, ``servovalve.delay`` (given or from Eq. 4.6),
+        ``controller.p_gain``, ``controller.force_conversion`` and
+        ``compensation.velocity_sensitivity``.
+    delay : float, optional
+        Servovalve delay T_d, s, overriding the system file.
+
+    Returns
+    -------
+    CompensationDesign
+    """
+    t_d = cfg.require("servovalve.delay", _PURPOSE) if delay is None else float(delay)
+    t_ld = lead_time(cfg, t_d)
+    alpha = cfg.require("compensation.alpha", _PURPOSE)
+    period = cfg.require("compensation.sample_period", _PURPOSE)
+    pilot = ("spool_area", "lvdt_gain", "pilot_flow_gain", "pilot_time_constant")
+    has_pilot = all(cfg.given(f"servovalve.{k}") is not None for k in pilot) and (
+        (cfg.given("servovalve.pilot_time_constant") or 0.0) > 0
+    )
+    has_caps = all(
+        cfg.has(k)
+        for k in (
+            "servovalve.rated_flow",
+            "servovalve.rated_pressure",
+            "hydraulics.supply_pressure",
+        )
+    )
+    return CompensationDesign(
+        compensation_gain=compensation_gain(cfg),
+        delay=t_d,
+        alpha=alpha,
+        controller_lead=controller_lead(cfg),
+        lead_time=t_ld,
+        sample_period=period,
+        lead_coefficients=lead_coefficients(t_ld, alpha, period),
+        tracking_error=tracking_error(cfg),
+        flow_gain=cfg.require("servovalve.flow_gain", _PURPOSE),
+        valve_gain=cfg.require("servovalve.gain", _PURPOSE),
+        p_gain=cfg.require("controller.p_gain", _PURPOSE),
+        valve_model=valve_model(cfg) if has_pilot else None,
+        capacities=capacities(cfg, _PURPOSE) if has_caps else None,
+    )
+
+
+__all__ = [
+    "COMPENSATION_UNITS",
+    "Capacities",
+    "CompensationDesign",
+    "ValveModel",
+    "capacities",
+    "compensation_gain",
+    "controller_lead",
+    "design_compensation",
+    "lead_coefficients",
+    "lead_time",
+    "tracking_error",
+    "valve_model",
+]

@@ -1,0 +1,210 @@
+"""Planning the flow-curve identification tests (Appendix 3, "Identify Servovalve Flow Property").
+
+With the actuator in displacement control running in the air (Fig. A3.2), the DC error e
+follows the command u through
+
+    G_eu(s) = A s / (A s + C_d G_p K_s K_v),                                 Eq. (A3.5)
+
+where C_d is the displacement conversion factor (V/in).  The test frequency is the one at
+which the error is 90% of the command,
+
+    |G_eu| = A w / sqrt((A w)^2 + (C_d G_p K_s K_v)^2) = 0.9,               Eq. (A3.6)
+
+i.e. w = (0.9 / sqrt(1 - 0.81)) C_d G_p K_s K_v / A.  With the initial flow gain
+(1003 in^3/s) this is 5.2 Hz; with the secant gain through the flow at full opening
+(600 in^3/s) it is 3.1 Hz (the thesis tested at 3 Hz).
+
+At that frequency the spool opening is x_v = K_s G_p (0.9 C_d X) for a displacement
+amplitude X, so the amplitude that reaches a target opening is X = x_v / (0.9 C_d G_p K_s).
+
+Units: in, in^2, in^3/s, V, Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..config import SystemConfig
+from ..errors import OptionError
+
+_PURPOSE = "the flow-test plan (eft design flow-test)"
+
+
+def error_ratio(area: float, loop_gain: float, frequency_hz: float) -> float:
+    """|G_eu| of Eq. (A3.5) at ``frequency_hz`` (Hz) for ``loop_gain`` = C_d G_p K_s K_v (in^3/s/in... in^2/s)."""
+    aw = area * 2 * math.pi * frequency_hz
+    return aw / math.hypot(aw, loop_gain)
+
+
+def frequency_for_ratio(area: float, loop_gain: float, ratio: float = 0.9) -> float:
+    """Frequency (Hz) at which |G_eu| = ``ratio``, Eq. (A3.6).
+
+    Parameters
+    ----------
+    area : float
+        Piston area A, in^2.
+    loop_gain : float
+        C_d G_p K_s K_v, in^3/s per in (= in^2/s).
+    ratio : float
+        Error-to-command ratio, 0 < ratio < 1 (0.9 in Appendix 3).
+    """
+    if not 0 < ratio < 1:
+        raise OptionError(f"error ratio must lie in (0, 1), got {ratio!r}")
+    return ratio / math.sqrt(1 - ratio * ratio) * loop_gain / area / (2 * math.pi)
+
+
+@dataclass(frozen=True)
+class Opening:
+    """A test that reaches a target spool opening.
+
+    Attributes
+    ----------
+    spool_opening : float
+        Target opening, fraction.
+    amplitude : float
+        Displacement command amplitude X, in.
+    stroke_fraction : float or None
+        X over the half stroke (``actuator.stroke`` / 2), -; ``None`` without a stroke.
+    piston_amplitude : float
+        Amplitude of the piston motion, sqrt(1 - ratio^2) X (the linear model's
+        |1 - G_eu|), in.
+    """
+
+    spool_opening: float
+    amplitude: float
+    stroke_fraction: float | None
+    piston_amplitude: float
+
+
+@dataclass(frozen=True)
+class FlowTestPlan:
+    """Frequencies and amplitudes of the flow identification tests (Appendix 3).
+
+    Attributes
+    ----------
+    frequency_initial : float
+        Eq. (A3.6) frequency with the initial flow gain K_v, Hz.
+    frequency_secant : float
+        Eq. (A3.6) frequency with the secant gain, Hz.
+    flow_gain : float
+        K_v, in^3/s.
+    secant_gain : float
+        Secant flow gain Q / x_v through the given flow point, in^3/s.
+    p_gain : float
+        Controller P gain in displacement control during the test, -.
+    displacement_conversion : float
+        C_d, V/in.
+    valve_gain : float
+        K_s, 1/V.
+    area : float
+        A, in^2.
+    ratio : float
+        Error ratio |G_eu| at the design frequency (0.9), -.
+    openings : tuple of Opening
+        The command amplitudes reaching each target opening.
+    """
+
+    frequency_initial: float
+    frequency_secant: float
+    flow_gain: float
+    secant_gain: float
+    p_gain: float
+    displacement_conversion: float
+    valve_gain: float
+    area: float
+    ratio: float
+    openings: tuple[Opening, ...]
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary (Hz, in^3/s, V/in, 1/V, in^2, in)."""
+        return {
+            "frequency_initial": self.frequency_initial,
+            "frequency_secant": self.frequency_secant,
+            "flow_gain": self.flow_gain,
+            "secant_gain": self.secant_gain,
+            "p_gain": self.p_gain,
+            "displacement_conversion": self.displacement_conversion,
+            "valve_gain": self.valve_gain,
+            "area": self.area,
+            "ratio": self.ratio,
+            "openings": [
+                {
+                    "spool_opening": o.spool_opening,
+                    "amplitude": o.amplitude,
+                    "stroke_fraction": o.stroke_fraction,
+                    "piston_amplitude": o.piston_amplitude,
+                }
+                for o in self.openings
+            ],
+        }
+
+
+def flow_test_plan(
+    cfg: SystemConfig,
+    *,
+    secant_flow: float = 600.0,
+    secant_spool: float = 1.0,
+    openings: Sequence[float] = (0.2, 0.4, 0.6, 0.8, 0.9),
+    p_gain: float = 1.0,
+    ratio: float = 0.9,
+) -> FlowTestPlan:
+    """Frequencies (Eq. A3.6) and amplitudes of the sinusoidal flow-identification tests.
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+        Uses ``actuator.area``, ``servovalve.flow_gain``, ``servovalve.gain`` and
+        ``controller.displacement_conversion`` (and ``actuator.stroke`` when given).
+    secant_flow : float
+        Flow of the point the secant passes through, in^3/s (600 in Appendix 3).
+    secant_spool : float
+        Spool opening of that point, fraction (1.0: the flow at full opening).
+    openings : sequence of float
+        Target spool openings, fractions in (0, 1].
+    p_gain : float
+        Controller P gain in displacement control during the test, - (1.0 as in the
+        thesis's identification tests, Section 4.2.1; it reproduces 5.2 and 3.1 Hz).
+    ratio : float
+        DC error over command at the test frequency (0.9, Appendix 3).
+
+    Returns
+    -------
+    FlowTestPlan
+    """
+    for name, v in (
+        ("--secant-flow", secant_flow),
+        ("--secant-spool", secant_spool),
+        ("--p-gain", p_gain),
+    ):
+        if not (math.isfinite(v) and v > 0):
+            raise OptionError(f"{name} must be positive, got {v!r}")
+    if secant_spool > 1:
+        raise OptionError(f"--secant-spool must not exceed 1 (full opening), got {secant_spool!r}")
+    for x in openings:
+        if not (math.isfinite(x) and 0 < x <= 1):
+            raise OptionError(f"--openings values must lie in (0, 1], got {x!r}")
+    a = cfg.require("actuator.area", _PURPOSE)
+    k_v = cfg.require("servovalve.flow_gain", _PURPOSE)
+    k_s = cfg.require("servovalve.gain", _PURPOSE)
+    c_d = cfg.require("controller.displacement_conversion", _PURPOSE)
+    k_sec = secant_flow / secant_spool
+    f_init = frequency_for_ratio(a, c_d * p_gain * k_s * k_v, ratio)
+    f_sec = frequency_for_ratio(a, c_d * p_gain * k_s * k_sec, ratio)
+    stroke = cfg.optional("actuator.stroke")
+    rows = []
+    for x in openings:
+        amp = x / (ratio * c_d * p_gain * k_s)
+        rows.append(
+            Opening(
+                spool_opening=float(x),
+                amplitude=amp,
+                stroke_fraction=None if stroke is None else amp / (0.5 * stroke),
+                piston_amplitude=math.sqrt(1 - ratio * ratio) * amp,
+            )
+        )
+    return FlowTestPlan(f_init, f_sec, k_v, k_sec, p_gain, c_d, k_s, a, ratio, tuple(rows))
+
+
+__all__ = ["FlowTestPlan", "Opening", "error_ratio", "flow_test_plan", "frequency_for_ratio"]

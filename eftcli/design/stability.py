@@ -1,0 +1,463 @@
+"""Stability of the force-controlled system: maximum controller P gain (Section 4.5, Appendix 3).
+
+The linearized system with the second-order servovalve has the transfer function of
+Eq. (5.1); its denominator is the 5th-order characteristic polynomial
+
+    D(s) = [A^2 s + (K_a s + C_l)(m s^2 + c s + k)] (tau A_v s^2 + A_v s + K_3 K_vp) x_vmax
+           + A K_v C_F K_vp G_p (m s^2 + c s + k),                          Eq. (5.1)
+
+which is linear in G_p: D(s) = D_0(s) + G_p D_1(s).  The maximum stable gain is where the
+first column of the Routh array (Section 2.3.3) first loses its sign as G_p grows; it is
+cross-checked against the roots of D(s) (the gain at which the largest real part crosses
+zero).  :func:`leakage_curve` repeats this over the proportional leakage C_l (Fig. 7.2).
+
+Units: s, in, in^2, in^3/s, ksi, kip; G_p dimensionless.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import SystemConfig
+from ..errors import ConvergenceError, OptionError
+
+_PURPOSE = "the maximum controller P gain (eft design gain)"
+_KEYS = (
+    "structure.mass",
+    "structure.damping",
+    "structure.stiffness",
+    "actuator.area",
+    "actuator.compressibility",
+    "actuator.leakage",
+    "servovalve.flow_gain",
+    "servovalve.pilot_flow_gain",
+    "servovalve.pilot_time_constant",
+    "servovalve.spool_area",
+    "servovalve.lvdt_gain",
+    "servovalve.max_stroke",
+    "controller.force_conversion",
+)
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """Parameters of the linearized force-controlled system of Eq. (5.1).
+
+    Attributes (units): m kip*s^2/in, c kip*s/in, k kip/in, area in^2, compressibility
+    in^3/ksi, leakage in^3/s/ksi, flow_gain in^3/s, pilot_flow_gain in^3/s/V,
+    pilot_time_constant s, spool_area in^2, lvdt_gain V/in, max_stroke in,
+    force_conversion V/kip.
+    """
+
+    mass: float
+    damping: float
+    stiffness: float
+    area: float
+    compressibility: float
+    leakage: float
+    flow_gain: float
+    pilot_flow_gain: float
+    pilot_time_constant: float
+    spool_area: float
+    lvdt_gain: float
+    max_stroke: float
+    force_conversion: float
+
+    @classmethod
+    def from_config(cls, cfg: SystemConfig, leakage: float | None = None) -> LinearModel:
+        """Read the model from a system file; ``leakage`` (in^3/s/ksi) overrides C_l."""
+        vals = [cfg.require(k, _PURPOSE) for k in _KEYS]
+        model = cls(*vals)
+        if leakage is not None:
+            if not (math.isfinite(leakage) and leakage >= 0):
+                raise OptionError(f"leakage must be non-negative, got {leakage!r} in^3/s/ksi")
+            model = cls(*vals[:5], float(leakage), *vals[6:])
+        return model
+
+    def polynomials(self) -> tuple[np.ndarray, np.ndarray]:
+        """(D_0, D_1), coefficients highest power first, with D(s) = D_0(s) + G_p D_1(s)."""
+        struct = np.array([self.mass, self.damping, self.stiffness])
+        act = np.polyadd(
+            np.polymul([self.compressibility, self.leakage], struct), [self.area**2, 0.0]
+        )
+        valve = self.max_stroke * np.array(
+            [
+                self.pilot_time_constant * self.spool_area,
+                self.spool_area,
+                self.lvdt_gain * self.pilot_flow_gain,
+            ]
+        )
+        d0 = np.polymul(act, valve)
+        d1 = self.area * self.flow_gain * self.force_conversion * self.pilot_flow_gain * struct
+        d1 = np.concatenate([np.zeros(d0.size - d1.size), d1])
+        return d0, d1
+
+
+def characteristic_polynomial(model: LinearModel, p_gain: float) -> np.ndarray:
+    """Coefficients a_5 ... a_0 of the denominator of Eq. (5.1) at controller gain ``p_gain``."""
+    d0, d1 = model.polynomials()
+    return d0 + p_gain * d1
+
+
+def routh_array(coefficients: np.ndarray) -> np.ndarray:
+    """Routh array of a polynomial (coefficients highest power first), Section 2.3.3.
+
+    Row i holds the coefficients of the s^(n-i) row.  Each new element is
+    (r1[0] r2[j+1] - r2[0] r1[j+1]) / r1[0], with r2 and r1 the rows two and one above.
+    A zero first element is replaced by a tiny positive number (epsilon method) so the
+    array can be completed.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n+1, ceil((n+1)/2)); unused trailing entries are 0.
+    """
+    a = np.trim_zeros(np.asarray(coefficients, dtype=float), "f")
+    n = a.size - 1
+    if n < 1:
+        raise OptionError("the characteristic polynomial must have degree 1 or more")
+    width = (n + 2) // 2
+    table = np.zeros((n + 1, width + 1))
+    table[0, : a[0::2].size] = a[0::2]
+    table[1, : a[1::2].size] = a[1::2]
+    eps = 1e-12 * float(np.max(np.abs(a)))
+    for i in range(2, n + 1):
+        up2, up1 = table[i - 2], table[i - 1]
+        pivot = up1[0] if up1[0] != 0.0 else eps
+        for j in range(width):
+            table[i, j] = (pivot * up2[j + 1] - up2[0] * up1[j + 1]) / pivot
+    return table[:, :width]
+
+
+def routh_first_column(coefficients: np.ndarray) -> np.ndarray:
+    """First column of the Routh array (see :func:`routh_array`)."""
+    return routh_array(coefficients)[:, 0]
+
+
+def sign_changes(column: np.ndarray) -> int:
+    """Number of sign changes down the first column = number of right-half-plane roots."""
+    s = np.sign(column)
+    s = s[s != 0]
+    return int(np.sum(s[1:] != s[:-1]))
+
+
+def _routh_stable(model: LinearModel, g: float) -> bool:
+    col = routh_first_column(characteristic_polynomial(model, g))
+    return bool(np.all(col > 0) or np.all(col < 0))
+
+
+def _max_real(model: LinearModel, g: float) -> float:
+    return float(np.max(np.roots(characteristic_polynomial(model, g)).real))
+
+
+def _first_crossing(pred, lo: float, hi: float, n: int = 400) -> tuple[float, float] | None:
+    """Bracket of the first gain (geometric scan lo..hi) where ``pred`` turns False."""
+    grid = np.geomspace(lo, hi, n)
+    if not pred(grid[0]):
+        return (0.0, float(grid[0]))
+    for g0, g1 in zip(grid[:-1], grid[1:], strict=True):
+        if not pred(g1):
+            return float(g0), float(g1)
+    return None
+
+
+def _bisect(pred, lo: float, hi: float, rtol: float = 1e-12) -> float:
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if pred(mid):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class Pole:
+    """One root of the characteristic polynomial.
+
+    Attributes
+    ----------
+    real, imag : float
+        rad/s.
+    frequency_hz : float
+        Natural frequency |s| / (2 pi), Hz.
+    damping_ratio : float
+        -Re(s) / |s|, -.
+    """
+
+    real: float
+    imag: float
+    frequency_hz: float
+    damping_ratio: float
+
+
+def poles(model: LinearModel, p_gain: float) -> list[Pole]:
+    """Roots of Eq. (5.1)'s denominator at ``p_gain``, sorted by frequency (upper half-plane and real)."""
+    out = []
+    for r in np.roots(characteristic_polynomial(model, p_gain)):
+        w = abs(r)
+        out.append(
+            Pole(
+                float(r.real),
+                float(r.imag),
+                float(w / (2 * math.pi)),
+                float(-r.real / w) if w else 1.0,
+            )
+        )
+    out.sort(key=lambda p: (p.frequency_hz, -p.imag))
+    return out
+
+
+@dataclass(frozen=True)
+class GainResult:
+    """Result of ``eft design gain``.
+
+    Attributes
+    ----------
+    max_p_gain : float
+        Largest stable controller P gain from the Routh criterion, -.
+    max_p_gain_roots : float
+        The same from the roots (largest real part crossing zero), -.
+    p_gain : float
+        The gain at which the array and poles are reported (``controller.p_gain``), -.
+    coefficients : tuple of float
+        a_5 ... a_0 of D(s) at ``p_gain`` (units of s^-i per term; kip, in, s).
+    routh_first_column : tuple of float
+        First column of the Routh array at ``p_gain``.
+    routh_array : tuple of tuple of float
+        The whole array at ``p_gain``.
+    poles : tuple of Pole
+        Roots of D(s) at ``p_gain``.
+    stable : bool
+        True when every pole at ``p_gain`` has a negative real part.
+    leakage : float
+        Proportional leakage C_l used, in^3/s/ksi.
+    crossing_frequency_hz : float
+        Frequency of the pole pair that crosses the imaginary axis at ``max_p_gain``, Hz.
+    """
+
+    max_p_gain: float
+    max_p_gain_roots: float
+    p_gain: float
+    coefficients: tuple[float, ...]
+    routh_first_column: tuple[float, ...]
+    routh_array: tuple[tuple[float, ...], ...]
+    poles: tuple[Pole, ...]
+    stable: bool
+    leakage: float
+    crossing_frequency_hz: float
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary with the keys of the issue (poles as [real, imag] pairs, rad/s)."""
+        return {
+            "max_p_gain": self.max_p_gain,
+            "max_p_gain_roots": self.max_p_gain_roots,
+            "p_gain": self.p_gain,
+            "stable": self.stable,
+            "leakage": self.leakage,
+            "crossing_frequency_hz": self.crossing_frequency_hz,
+            "coefficients": list(self.coefficients),
+            "routh_first_column": list(self.routh_first_column),
+            "routh_array": [list(r) for r in self.routh_array],
+            "poles": [[p.real, p.imag] for p in self.poles],
+            "pole_frequency_hz": [p.frequency_hz for p in self.poles],
+            "pole_damping_ratio": [p.damping_ratio for p in self.poles],
+        }
+
+
+#: Units of the scalar keys of :meth:`GainResult.to_dict`.
+GAIN_UNITS = {
+    "max_p_gain": "-",
+    "max_p_gain_roots": "-",
+    "p_gain": "-",
+    "leakage": "in^3/s/ksi",
+    "crossing_frequency_hz": "Hz",
+    "poles": "rad/s",
+    "pole_frequency_hz": "Hz",
+    "pole_damping_ratio": "-",
+}
+
+
+def max_p_gain_routh(model: LinearModel, upper: float = 1e4) -> float:
+    """Smallest G_p > 0 at which the Routh first column loses its sign (Appendix 3).
+
+    Raises
+    ------
+    ConvergenceError
+        When the system stays stable up to ``upper`` or is unstable at any gain.
+    """
+    br = _first_crossing(lambda g: _routh_stable(model, g), 1e-6, upper)
+    if br is None:
+        raise ConvergenceError(f"the system stays stable for every P gain up to {upper:g}")
+    if br[0] == 0.0:
+        raise ConvergenceError("the system is unstable even at a vanishing P gain")
+    return _bisect(lambda g: _routh_stable(model, g), *br)
+
+
+def max_p_gain_roots(model: LinearModel, upper: float = 1e4) -> float:
+    """Smallest G_p > 0 at which the largest real part of the roots of D(s) reaches zero."""
+    br = _first_crossing(lambda g: _max_real(model, g) < 0, 1e-6, upper)
+    if br is None:
+        raise ConvergenceError(
+            f"the roots stay in the left half-plane for every P gain up to {upper:g}"
+        )
+    if br[0] == 0.0:
+        raise ConvergenceError("the system is unstable even at a vanishing P gain")
+    from scipy.optimize import brentq
+
+    return float(brentq(lambda g: _max_real(model, g), br[0], br[1], xtol=1e-14, rtol=1e-13))
+
+
+def max_p_gain(
+    cfg: SystemConfig, p_gain: float | None = None, leakage: float | None = None
+) -> GainResult:
+    """Maximum stable controller P gain of the system file (Section 4.5, Appendix 3).
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+        Needs the keys of ``STEP_REQUIREMENTS["design gain"]``.
+    p_gain : float, optional
+        Gain at which the Routh array and the poles are reported; default
+        ``controller.p_gain`` when given, else the maximum gain found.
+    leakage : float, optional
+        Proportional leakage C_l, in^3/s/ksi, overriding the system file.
+
+    Returns
+    -------
+    GainResult
+
+    Raises
+    ------
+    ConvergenceError
+        When the Routh criterion and the roots disagree by more than 1e-6 (relative): the
+        roots are then right and the Routh construction wrong.
+    """
+    model = LinearModel.from_config(cfg, leakage)
+    g_routh = max_p_gain_routh(model)
+    g_roots = max_p_gain_roots(model)
+    if abs(g_routh - g_roots) > 1e-6 * g_roots:
+        raise ConvergenceError(
+            f"Routh criterion gives G_p = {g_routh:.8g} but the roots cross at {g_roots:.8g}"
+        )
+    if p_gain is None:
+        p_gain = cfg.optional("controller.p_gain")
+        if p_gain is None:
+            p_gain = g_roots
+    if not (math.isfinite(p_gain) and p_gain >= 0):
+        raise OptionError(f"--p-gain must be non-negative, got {p_gain!r}")
+    coeffs = characteristic_polynomial(model, p_gain)
+    table = routh_array(coeffs)
+    pl = poles(model, p_gain)
+    at_limit = np.roots(characteristic_polynomial(model, g_roots))
+    crossing = at_limit[np.argmax(at_limit.real)]
+    return GainResult(
+        max_p_gain=g_routh,
+        max_p_gain_roots=g_roots,
+        p_gain=float(p_gain),
+        coefficients=tuple(float(c) for c in coeffs),
+        routh_first_column=tuple(float(c) for c in table[:, 0]),
+        routh_array=tuple(tuple(float(v) for v in row) for row in table),
+        poles=tuple(pl),
+        stable=all(p.real < 0 for p in pl),
+        leakage=model.leakage,
+        crossing_frequency_hz=float(abs(crossing) / (2 * math.pi)),
+    )
+
+
+@dataclass(frozen=True)
+class LeakageCurve:
+    """Maximum stable P gain against proportional leakage (Fig. 7.2).
+
+    Attributes
+    ----------
+    leakage : numpy.ndarray
+        C_l, in^3/s/ksi.
+    max_p_gain : numpy.ndarray
+        Maximum stable G_p at each leakage (Routh), -.
+    """
+
+    leakage: np.ndarray
+    max_p_gain: np.ndarray
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """JSON-ready columns."""
+        return {"leakage": self.leakage.tolist(), "max_p_gain": self.max_p_gain.tolist()}
+
+
+def leakage_curve(cfg: SystemConfig, leakage: np.ndarray) -> LeakageCurve:
+    """Maximum P gain (Routh, checked by the roots) at each proportional leakage (Fig. 7.2)."""
+    cl = np.asarray(leakage, dtype=float)
+    if cl.ndim != 1 or cl.size == 0 or not np.all(np.isfinite(cl)) or np.any(cl < 0):
+        raise OptionError(
+            "leakage values must be a non-empty list of non-negative numbers (in^3/s/ksi)"
+        )
+    gains = np.array([max_p_gain(cfg, p_gain=0.0, leakage=float(c)).max_p_gain for c in cl])
+    return LeakageCurve(cl, gains)
+
+
+@dataclass(frozen=True)
+class GainDesign:
+    """What ``eft design gain`` reports: the gain result and, when asked, the Fig. 7.2 curve."""
+
+    result: GainResult
+    curve: LeakageCurve | None
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready dictionary: :meth:`GainResult.to_dict` plus ``leakage_curve`` when computed."""
+        d = self.result.to_dict()
+        if self.curve is not None:
+            d["leakage_curve"] = self.curve.to_dict()
+        return d
+
+
+def design_gain(
+    cfg: SystemConfig, p_gain: float | None = None, leakage_range: np.ndarray | None = None
+) -> GainDesign:
+    """Maximum P gain (:func:`max_p_gain`) and, with ``leakage_range`` (in^3/s/ksi), Fig. 7.2."""
+    result = max_p_gain(cfg, p_gain=p_gain)
+    curve = None if leakage_range is None else leakage_curve(cfg, leakage_range)
+    return GainDesign(result, curve)
+
+
+def parse_range(text: str, option: str = "--leakage-range") -> np.ndarray:
+    """Parse ``START:STOP[:STEP]`` (inclusive; default step 1) into an array."""
+    parts = text.split(":")
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        raise OptionError(f"{option}: expected START:STOP[:STEP] numbers, got {text!r}") from None
+    if len(nums) not in (2, 3):
+        raise OptionError(f"{option}: expected START:STOP[:STEP], got {text!r}")
+    start, stop = nums[0], nums[1]
+    step = nums[2] if len(nums) == 3 else 1.0
+    if not (step > 0 and stop >= start and all(math.isfinite(v) for v in nums)):
+        raise OptionError(f"{option}: need START <= STOP and STEP > 0, got {text!r}")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if n > 10000:
+        raise OptionError(f"{option}: {n} points is too many (at most 10000)")
+    return start + step * np.arange(n)
+
+
+__all__ = [
+    "GAIN_UNITS",
+    "GainDesign",
+    "GainResult",
+    "LeakageCurve",
+    "LinearModel",
+    "Pole",
+    "characteristic_polynomial",
+    "design_gain",
+    "leakage_curve",
+    "max_p_gain",
+    "max_p_gain_roots",
+    "max_p_gain_routh",
+    "parse_range",
+    "poles",
+    "routh_array",
+    "routh_first_column",
+    "sign_changes",
+]
