@@ -59,8 +59,10 @@ help:
 # limit exceeded) stops the chain before anything downstream is produced.
 # -------------------------------------------------------------------------------------
 PIPELINE ?= sdof-cart
-P := pipelines/$(PIPELINE)
-B := build/$(PIPELINE)
+PIPELINE_DIR ?= pipelines/$(PIPELINE)
+BUILD_DIR ?= build/$(PIPELINE)
+P := $(PIPELINE_DIR)
+B := $(BUILD_DIR)
 S := $(B)/.stamps
 STORE := $(B)/campaign.h5
 SYSTEM := $(P)/system.toml
@@ -93,6 +95,13 @@ else \
 fi
 endef
 
+# Units of the values that `eft check` and `eft simulate` write without a campaign file.
+CHECK_UNITS := --unit actuator_capacity=kip --unit flow_capacity=in^3/s --unit peak_displacement=in
+REHEARSE_UNITS := $(foreach u,rms_tracking_error=kip peak_tracking_error=kip peak_command=kip \
+	peak_force=kip natural_frequency=Hz min_ratio_frequency=Hz peak_spool=fraction saturated=samples \
+	peak_displacement_expected=in peak_displacement_simulated=in peak_velocity_expected=in/s \
+	peak_velocity_simulated=in/s rms_displacement_error=in dt=s,--unit $(u))
+
 # The flow table for the steps after `flow`: the identified one when it exists.
 FLOW_OPT = $$(test -f $(B)/flow.csv && echo --flow $(B)/flow.csv)
 
@@ -124,16 +133,16 @@ $(S)/damping: $(FREEVIB_RUN) $(S)/stiffness $(SYSTEM) | $(S)
 
 gain: $(S)/gain
 $(S)/gain: $(SYSTEM) | $(S)
-	$(call step,design/gain,design gain,--config $(SYSTEM) $(GAIN_OPTS) --out $(B)/gain.json --plot $(B)/gain.png --force,$(B)/gain.json --input $(SYSTEM))
+	$(call step,design/gain,design gain,--config $(SYSTEM) $(GAIN_OPTS) --out $(B)/gain.json --plot $(B)/gain.png --store $(STORE) --force)
 
 flow-test: $(S)/flow-test
 $(S)/flow-test: $(SYSTEM) | $(S)
-	$(call step,design/flow-test,design flow-test,--config $(SYSTEM) $(FLOWTEST_OPTS) --out $(B)/flow_test.json --force,$(B)/flow_test.json --input $(SYSTEM))
+	$(call step,design/flow-test,design flow-test,--config $(SYSTEM) $(FLOWTEST_OPTS) --out $(B)/flow_test.json --store $(STORE) --force)
 
 # Commands: one rule set per entry of COMMANDS (runs.mk): CMD_<name> is the eft
 # command line (make-command or make-sweep) and CMD_<name>_INPUTS the files it reads.
 define COMMAND_RULES
-$(S)/command-$(1): $$(CMD_$(1)_INPUTS) | $(S) $(B)/commands
+$(S)/command-$(1): $$(CMD_$(1)_INPUTS) $(P)/runs.mk | $(S) $(B)/commands
 	$$(call step,commands/$(1),$$(word 1,$$(CMD_$(1))),$$(wordlist 2,99,$$(CMD_$(1))) --out $(B)/commands/$(1).txt --plot $(B)/commands/$(1).png --force,$(B)/commands/$(1).txt $$(addprefix --input ,$$(CMD_$(1)_INPUTS)))
 
 # "Match Test and Equipment Capacity": exit 1 (a limit exceeded) stops the chain here.
@@ -147,7 +156,7 @@ $(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) | $(S)
 	  cat $(B)/check-$(1).txt; \
 	  if [ $$$$rc -eq 0 ]; then st=ok; elif [ $$$$rc -eq 1 ]; then st=failed; else exit $$$$rc; fi; \
 	  files="$(B)/check-$(1).txt"; test -f $(B)/check-$(1).json && files="$$$$files $(B)/check-$(1).json"; \
-	  $(EFT) store add $(STORE) check/$(1) $$$$files --status $$$$st --input $(B)/commands/$(1).txt --input $(SYSTEM) \
+	  $(EFT) store add $(STORE) check/$(1) $$$$files --status $$$$st $(CHECK_UNITS) --input $(B)/commands/$(1).txt --input $(SYSTEM) \
 	    $$$$(test -f $(B)/flow.csv && echo --input $(B)/flow.csv) --command "eft check $(B)/commands/$(1).txt --config $(SYSTEM)" >/dev/null || exit $$$$?; \
 	  if [ $$$$st = failed ]; then echo "[check/$(1)] a capacity limit is exceeded: the chain stops here (see $(B)/check-$(1).txt)"; exit 1; fi; \
 	  echo ok > $$@; \
@@ -155,7 +164,7 @@ $(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) | $(S)
 
 # Rehearse the test on the simulated system with the nonlinear compensation (Section 6.4).
 $(S)/rehearse-$(1): $(S)/check-$(1) $(S)/flow $(SYSTEM) | $(S) $(B)/rehearse
-	$$(call step,rehearse/$(1),simulate,$(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(REHEARSE_OPTS) --out $(B)/rehearse/$(1).h5 --plot $(B)/rehearse/$(1).png --force,$(B)/rehearse/$(1).h5 --max-rows 20000 --input $(B)/commands/$(1).txt --input $(SYSTEM),$(B)/commands/$(1).txt)
+	$$(call step,rehearse/$(1),simulate,$(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(REHEARSE_OPTS) --out $(B)/rehearse/$(1).h5 --plot $(B)/rehearse/$(1).png --force,$(B)/rehearse/$(1).h5 --max-rows 20000 $(REHEARSE_UNITS) --input $(B)/commands/$(1).txt --input $(SYSTEM),$(B)/commands/$(1).txt)
 endef
 $(foreach c,$(COMMANDS),$(eval $(call COMMAND_RULES,$(c))))
 
@@ -168,7 +177,7 @@ $(S)/header: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S)
 
 compensator: $(S)/compensation $(S)/compensator
 $(S)/compensation: $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S)
-	$(call step,design/compensation,design compensation,--config $(SYSTEM) --out $(B)/compensation.json --force,$(B)/compensation.json --input $(SYSTEM))
+	$(call step,design/compensation,design compensation,--config $(SYSTEM) --out $(B)/compensation.json --store $(STORE) --force)
 $(S)/compensator: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S) $(B)/compensator
 	$(call step,export/compensator,export compensator,--config $(SYSTEM) --flow $(B)/flow.csv --out-dir $(B)/compensator --force,$$(ls $(B)/compensator/* 2>/dev/null) --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
 

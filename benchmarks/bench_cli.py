@@ -30,7 +30,9 @@ def main() -> None:
     base = wall([sys.executable, "-c", "pass"])
     helptime = wall([*EFT, "--help"])
     print(f"python -c pass          : {base * 1000:7.1f} ms")
-    print(f"eft --help              : {helptime * 1000:7.1f} ms  (+{(helptime - base) * 1000:.1f} ms over python)")
+    print(
+        f"eft --help              : {helptime * 1000:7.1f} ms  (+{(helptime - base) * 1000:.1f} ms over python)"
+    )
 
     sys.path.insert(0, str(ROOT))
     from eftcli.records.at2 import write_at2
@@ -38,12 +40,18 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         rec = Path(tmp) / "rec40.at2"
-        write_at2(str(rec), synthetic_record(duration=40.0, dt=0.005, pga=0.3), ("BENCH", "40 s record, dt 0.005 s"))
+        write_at2(
+            str(rec),
+            synthetic_record(duration=40.0, dt=0.005, pga=0.3),
+            ("BENCH", "40 s record, dt 0.005 s"),
+        )
         out = Path(tmp) / "cmd.txt"
         cmd = [*EFT, "make-command", str(rec), "--weight", "15.5", "--out", str(out), "--force"]
         t = wall(cmd, repeat=5)
         n = sum(1 for _ in out.open()) - 10
-        print(f"eft make-command (40 s record, 8001 samples -> {n} points at 0.002 s): {t * 1000:7.1f} ms wall")
+        print(
+            f"eft make-command (40 s record, 8001 samples -> {n} points at 0.002 s): {t * 1000:7.1f} ms wall"
+        )
         t0 = time.perf_counter()
         from eftcli.commands import make_command
         from eftcli.records import read_record

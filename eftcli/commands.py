@@ -61,7 +61,9 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
     try:
         n = int(n_text)
     except ValueError:
-        raise FormatError(f"{p}: line 2: number of points must be an integer, got {n_text!r}") from None
+        raise FormatError(
+            f"{p}: line 2: number of points must be an integer, got {n_text!r}"
+        ) from None
     if n < 2:
         raise FormatError(f"{p}: line 2: number of points must be at least 2, got {n}")
     try:
@@ -72,7 +74,9 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
         raise FormatError(f"{p}: line 3: time step must be positive, got {dt_text!r}")
     for i in range(3, FIRST_VALUE_LINE - 1):
         if i < len(lines) and lines[i].strip():
-            raise FormatError(f"{p}: line {i + 1}: lines 4-10 must be blank, got {lines[i].strip()!r}")
+            raise FormatError(
+                f"{p}: line {i + 1}: lines 4-10 must be blank, got {lines[i].strip()!r}"
+            )
     body = lines[FIRST_VALUE_LINE - 1 :]
     values = np.empty(n)
     count = 0
@@ -105,14 +109,18 @@ def format_command(trace: Trace, note: str) -> str:
         raise OptionError(f"a command file holds forces in kip, got {trace.units}")
     note_line = "# " + " ".join(note.split())  # one line: newlines in the note are folded
     values = [_fmt_value(v) for v in trace.samples]
-    return "\n".join([note_line, str(trace.npts), repr(float(trace.dt)), *([""] * 7), *values]) + "\n"
+    return (
+        "\n".join([note_line, str(trace.npts), repr(float(trace.dt)), *([""] * 7), *values]) + "\n"
+    )
 
 
 def _fmt_value(v: float) -> str:
     return "0" if v == 0 else f"{v:.10g}"
 
 
-def write_command(path: str | os.PathLike[str], trace: Trace, note: str, overwrite: bool = False) -> Path:
+def write_command(
+    path: str | os.PathLike[str], trace: Trace, note: str, overwrite: bool = False
+) -> Path:
     """Write ``trace`` (kip) as an Appendix 5 command file, atomically.
 
     Raises
@@ -164,7 +172,9 @@ class CommandResult:
         prov = self.trace.provenance
         desc = prov.description.split(" | ")
         component = desc[1] if len(desc) > 1 else (desc[0] if desc[0] else "")
-        taper = ", ".join(e for e, t in (("start", self.tapered_start), ("end", self.tapered_end)) if t)
+        taper = ", ".join(
+            e for e, t in (("start", self.tapered_start), ("end", self.tapered_end)) if t
+        )
         return (
             f"eft make-command: P_eff = -m*a_g (kip); record {Path(prov.source).name}"
             + (f" [{component}]" if component else "")
@@ -218,7 +228,11 @@ def resample(record: Trace, dt: float, start: float, end: float) -> tuple[np.nda
     ratio = record.dt / dt
     offset = record.t0 / dt
     r, o = round(ratio), round(offset)
-    if abs(ratio - r) < 1e-9 * max(ratio, 1) and abs(offset - o) < 1e-9 * max(abs(offset), 1) and r >= 1:
+    if (
+        abs(ratio - r) < 1e-9 * max(ratio, 1)
+        and abs(offset - o) < 1e-9 * max(abs(offset), 1)
+        and r >= 1
+    ):
         j = k - o
         i = np.minimum(j // r, a.size - 1)
         frac = (j - i * r) / r
@@ -247,7 +261,9 @@ def cosine_taper(n: int, dt: float, taper: float, at_start: bool, at_end: bool) 
     return w
 
 
-def _apply_ends(samples: np.ndarray, dt: float, taper: float, what: str) -> tuple[np.ndarray, bool, bool]:
+def _apply_ends(
+    samples: np.ndarray, dt: float, taper: float, what: str
+) -> tuple[np.ndarray, bool, bool]:
     at_start, at_end = bool(samples[0] != 0.0), bool(samples[-1] != 0.0)
     if not (at_start or at_end):
         return samples, False, False
@@ -326,9 +342,13 @@ def make_command(
     seg_end = t_last if end is None else float(end)
     tol = 1e-9 * max(1.0, abs(t_last))
     if seg_start < t_first - tol or seg_start >= t_last:
-        raise OptionError(f"--start {seg_start:g} s is outside the record ({t_first:g} to {t_last:g} s)")
+        raise OptionError(
+            f"--start {seg_start:g} s is outside the record ({t_first:g} to {t_last:g} s)"
+        )
     if seg_end > t_last + tol or seg_end <= t_first:
-        raise OptionError(f"--end {seg_end:g} s is outside the record ({t_first:g} to {t_last:g} s)")
+        raise OptionError(
+            f"--end {seg_end:g} s is outside the record ({t_first:g} to {t_last:g} s)"
+        )
     if seg_end <= seg_start:
         raise OptionError(f"--end {seg_end:g} s must be after --start {seg_start:g} s")
     acc, t0 = resample(record, dt, max(seg_start, t_first), min(seg_end, t_last))
@@ -346,7 +366,10 @@ def make_command(
     force = -mass * factor * acc  # P_eff = -m a_g, Eq. (1.2): kip
     force, tap0, tap1 = _apply_ends(force, dt, taper, "segment")
     trace = Trace(
-        force, dt, "kip", name="force",
+        force,
+        dt,
+        "kip",
+        name="force",
         provenance=record.provenance.with_step(
             f"make-command: -m*a_g, m={mass:g} kip*s^2/in, scale={factor:g}, dt={dt:g} s"
         ),
@@ -357,8 +380,16 @@ def make_command(
             f"peak effective force {abs(peak):.4g} kip exceeds --max-force {max_force:g} kip"
         )
     return CommandResult(
-        trace, factor, factor * peak_acc / G, mass, record.dt, t0, t0 + trace.duration,
-        tap0, tap1, taper,
+        trace,
+        factor,
+        factor * peak_acc / G,
+        mass,
+        record.dt,
+        t0,
+        t0 + trace.duration,
+        tap0,
+        tap1,
+        taper,
     )
 
 
@@ -382,7 +413,10 @@ class SweepResult:
 
 
 def make_sweep(
-    amplitude: float, f_max: float = 10.0, duration: float = 32.0, dt: float = COMMAND_DT,
+    amplitude: float,
+    f_max: float = 10.0,
+    duration: float = 32.0,
+    dt: float = COMMAND_DT,
     taper: float = 0.5,
 ) -> SweepResult:
     """Sinesweep force command ``A sin(2 pi (f_max/T) t^2 / 2)``, 0 <= t <= T (Section 4.6).
@@ -401,7 +435,12 @@ def make_sweep(
         Cosine taper at the end, s, used only when sin(pi f_max T) is not zero
         (f_max T not an integer); the sweep always starts at exactly zero.
     """
-    for name, v in (("--amplitude", amplitude), ("--f-max", f_max), ("--duration", duration), ("--dt", dt)):
+    for name, v in (
+        ("--amplitude", amplitude),
+        ("--f-max", f_max),
+        ("--duration", duration),
+        ("--dt", dt),
+    ):
         if not (math.isfinite(v) and v > 0):
             raise OptionError(f"{name} must be positive, got {v!r}")
     n = int(round(duration / dt))
@@ -425,6 +464,15 @@ def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
 
 
 __all__ = [
-    "CommandResult", "SweepResult", "format_command", "fourier_amplitude", "make_command",
-    "make_sweep", "read_command", "resample", "write_command", "cosine_taper", "sha256_file",
+    "CommandResult",
+    "SweepResult",
+    "format_command",
+    "fourier_amplitude",
+    "make_command",
+    "make_sweep",
+    "read_command",
+    "resample",
+    "write_command",
+    "cosine_taper",
+    "sha256_file",
 ]

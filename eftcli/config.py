@@ -53,45 +53,94 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
         "damping": KeySpec("kip*s/in", "viscous damping coefficient c", "Eq. 3.38"),
         "damping_ratio": KeySpec("-", "viscous damping ratio zeta", "Section 4.4"),
         "friction": KeySpec("kip", "Coulomb friction F_c", "Eq. 3.38", default=0.0),
-        "stiffness_2": KeySpec("kip/in", "second (reduced or post-yield) stiffness", "Sections 4.4, 8"),
-        "precompression": KeySpec("in", "spring precompression (nonlinear-elastic cart)", "Section 4.4"),
-        "yield_displacement": KeySpec("in", "yield displacement (bilinear hysteretic frame)", "Chapter 8", allow_zero=False),
+        "stiffness_2": KeySpec(
+            "kip/in", "second (reduced or post-yield) stiffness", "Sections 4.4, 8"
+        ),
+        "precompression": KeySpec(
+            "in", "spring precompression (nonlinear-elastic cart)", "Section 4.4"
+        ),
+        "yield_displacement": KeySpec(
+            "in", "yield displacement (bilinear hysteretic frame)", "Chapter 8", allow_zero=False
+        ),
     },
     "actuator": {
         "area": KeySpec("in^2", "piston area A", "Section 4.3", allow_zero=False),
         "capacity": KeySpec("kip", "load capacity", "Appendix 3", allow_zero=False),
-        "stroke": KeySpec("in", "total stroke (for V_t = A x stroke)", "Section 4.3", allow_zero=False),
-        "compressibility": KeySpec("in^3/ksi", "compressibility K_a = V_t/(4 beta_e)", "Eq. 3.37, Section 4.3"),
+        "stroke": KeySpec(
+            "in", "total stroke (for V_t = A x stroke)", "Section 4.3", allow_zero=False
+        ),
+        "compressibility": KeySpec(
+            "in^3/ksi", "compressibility K_a = V_t/(4 beta_e)", "Eq. 3.37, Section 4.3"
+        ),
         "leakage": KeySpec("in^3/s/ksi", "proportional leakage C_l", "Eq. 3.37, Eq. 4.8"),
-        "constant_leakage": KeySpec("in^3/s", "constant leakage flow", "Section 7.1.1", default=0.0),
+        "constant_leakage": KeySpec(
+            "in^3/s", "constant leakage flow", "Section 7.1.1", default=0.0
+        ),
     },
     "servovalve": {
-        "rated_flow": KeySpec("gpm", "rated flow at the rated pressure drop", "Appendix 3", allow_zero=False),
-        "rated_pressure": KeySpec("ksi", "pressure drop of the ratings", "Appendix 3", allow_zero=False),
-        "initial_flow_gain": KeySpec("in^3/s", "specified initial flow gain (per unit opening) at the rated pressure", "Section 4.2.4", allow_zero=False),
-        "flow_gain": KeySpec("in^3/s", "initial no-load flow gain K_v at the supply pressure", "Eq. 3.24, Eq. 4.7", allow_zero=False),
+        "rated_flow": KeySpec(
+            "gpm", "rated flow at the rated pressure drop", "Appendix 3", allow_zero=False
+        ),
+        "rated_pressure": KeySpec(
+            "ksi", "pressure drop of the ratings", "Appendix 3", allow_zero=False
+        ),
+        "initial_flow_gain": KeySpec(
+            "in^3/s",
+            "specified initial flow gain (per unit opening) at the rated pressure",
+            "Section 4.2.4",
+            allow_zero=False,
+        ),
+        "flow_gain": KeySpec(
+            "in^3/s",
+            "initial no-load flow gain K_v at the supply pressure",
+            "Eq. 3.24, Eq. 4.7",
+            allow_zero=False,
+        ),
         "gain": KeySpec("1/V", "valve gain K_s", "Eq. 3.47, Eq. 4.5", allow_zero=False),
         "delay": KeySpec("s", "response delay T_d", "Eq. 4.6, Section 4.2.3"),
-        "pilot_flow_gain": KeySpec("in^3/s/V", "pilot-stage flow gain K_vp", "Eq. 3.4, Eq. 4.3", allow_zero=False),
+        "pilot_flow_gain": KeySpec(
+            "in^3/s/V", "pilot-stage flow gain K_vp", "Eq. 3.4, Eq. 4.3", allow_zero=False
+        ),
         "pilot_time_constant": KeySpec("s", "pilot-stage time constant tau", "Eq. 3.4, Eq. 4.1"),
         "spool_area": KeySpec("in^2", "main-stage spool area A_v", "Eq. 3.6", allow_zero=False),
-        "lvdt_gain": KeySpec("V/in", "spool LVDT sensitivity K_3", "Eq. 3.3, Eq. 4.4", allow_zero=False),
-        "max_stroke": KeySpec("in", "maximum spool stroke x_vmax", "Section 3.2.4", allow_zero=False),
+        "lvdt_gain": KeySpec(
+            "V/in", "spool LVDT sensitivity K_3", "Eq. 3.3, Eq. 4.4", allow_zero=False
+        ),
+        "max_stroke": KeySpec(
+            "in", "maximum spool stroke x_vmax", "Section 3.2.4", allow_zero=False
+        ),
     },
     "hydraulics": {
-        "supply_pressure": KeySpec("ksi", "supply pressure P_s (effective drop across the valve)", "Eq. 3.24, Section 7.1.2", allow_zero=False),
-        "bulk_modulus": KeySpec("ksi", "effective bulk modulus beta_e", "Eq. 3.37", default=100.0, allow_zero=False),
+        "supply_pressure": KeySpec(
+            "ksi",
+            "supply pressure P_s (effective drop across the valve)",
+            "Eq. 3.24, Section 7.1.2",
+            allow_zero=False,
+        ),
+        "bulk_modulus": KeySpec(
+            "ksi", "effective bulk modulus beta_e", "Eq. 3.37", default=100.0, allow_zero=False
+        ),
     },
     "controller": {
         "p_gain": KeySpec("-", "proportional gain G_p", "Eq. 3.1, Section 4.5"),
         "d_gain": KeySpec("s", "derivative gain G_d", "Eq. 3.1, Section 4.5", default=0.0),
-        "force_conversion": KeySpec("V/kip", "force conversion factor C_F", "Section 3.2.1", allow_zero=False),
-        "displacement_conversion": KeySpec("V/in", "displacement conversion factor", "Table 4.1", allow_zero=False),
+        "force_conversion": KeySpec(
+            "V/kip", "force conversion factor C_F", "Section 3.2.1", allow_zero=False
+        ),
+        "displacement_conversion": KeySpec(
+            "V/in", "displacement conversion factor", "Table 4.1", allow_zero=False
+        ),
     },
     "compensation": {
-        "velocity_sensitivity": KeySpec("V/(in/s)", "velocity transducer sensitivity S_v", "Eq. 6.2", allow_zero=False),
-        "alpha": KeySpec("-", "phase-lead constant alpha", "Eq. 5.6", default=0.1, allow_zero=False),
-        "sample_period": KeySpec("s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False),
+        "velocity_sensitivity": KeySpec(
+            "V/(in/s)", "velocity transducer sensitivity S_v", "Eq. 6.2", allow_zero=False
+        ),
+        "alpha": KeySpec(
+            "-", "phase-lead constant alpha", "Eq. 5.6", default=0.1, allow_zero=False
+        ),
+        "sample_period": KeySpec(
+            "s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False
+        ),
     },
 }
 
@@ -206,7 +255,9 @@ class SystemConfig:
                 if self.given(dotted) is not None:
                     note = "given"
                 elif self.has(dotted):
-                    note = "derived" if dotted in _DERIVED and self._derivable(dotted) else "default"
+                    note = (
+                        "derived" if dotted in _DERIVED and self._derivable(dotted) else "default"
+                    )
                 else:
                     continue
                 rows.append((dotted, self.require(dotted), spec.unit, note))
@@ -273,7 +324,9 @@ def _valve_gain(cfg: SystemConfig, purpose: str) -> float | None:
 
 
 def _delay(cfg: SystemConfig, purpose: str) -> float | None:
-    av, k3, kvp = (cfg.given(f"servovalve.{k}") for k in ("spool_area", "lvdt_gain", "pilot_flow_gain"))
+    av, k3, kvp = (
+        cfg.given(f"servovalve.{k}") for k in ("spool_area", "lvdt_gain", "pilot_flow_gain")
+    )
     if av is None or k3 is None or kvp is None:
         return None
     return av / (k3 * kvp)  # T_d = 2 zeta/omega_n = A_v/(K_3 K_vp), Eq. 4.6
@@ -298,7 +351,9 @@ _EXCLUSIVE = [
 ]
 
 
-def from_dict(data: dict[str, Any], source: str = "memory", sha256: str | None = None) -> SystemConfig:
+def from_dict(
+    data: dict[str, Any], source: str = "memory", sha256: str | None = None
+) -> SystemConfig:
     """Validate a parsed system file and return a :class:`SystemConfig`.
 
     Raises
@@ -323,8 +378,14 @@ def from_dict(data: dict[str, Any], source: str = "memory", sha256: str | None =
     cfg = SystemConfig(values, source, sha256)
     for a, b in _EXCLUSIVE:
         if cfg.given(a) is not None and cfg.given(b) is not None:
-            raise ConfigError(f"{source}: give either [{a.split('.')[0]}] {a.split('.')[1]} or {b.split('.')[1]}, not both")
-    if cfg.given("structure.stiffness_2") is not None and cfg.spring == "hysteretic" and cfg.given("structure.yield_displacement") is None:
+            raise ConfigError(
+                f"{source}: give either [{a.split('.')[0]}] {a.split('.')[1]} or {b.split('.')[1]}, not both"
+            )
+    if (
+        cfg.given("structure.stiffness_2") is not None
+        and cfg.spring == "hysteretic"
+        and cfg.given("structure.yield_displacement") is None
+    ):
         raise ConfigError(
             f"{source}: [structure] stiffness_2 needs precompression (nonlinear-elastic cart) "
             "or yield_displacement (bilinear hysteretic frame)"
@@ -368,32 +429,65 @@ def load_system(path: str | os.PathLike[str]) -> SystemConfig:
 STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
     "make-command": ("structure.mass",),
     "design gain": (
-        "structure.mass", "structure.stiffness", "structure.damping", "actuator.area",
-        "actuator.compressibility", "actuator.leakage", "servovalve.flow_gain",
-        "servovalve.pilot_flow_gain", "servovalve.pilot_time_constant", "servovalve.spool_area",
-        "servovalve.lvdt_gain", "servovalve.max_stroke", "controller.force_conversion",
+        "structure.mass",
+        "structure.stiffness",
+        "structure.damping",
+        "actuator.area",
+        "actuator.compressibility",
+        "actuator.leakage",
+        "servovalve.flow_gain",
+        "servovalve.pilot_flow_gain",
+        "servovalve.pilot_time_constant",
+        "servovalve.spool_area",
+        "servovalve.lvdt_gain",
+        "servovalve.max_stroke",
+        "controller.force_conversion",
     ),
     "design flow-test": (
-        "actuator.area", "servovalve.flow_gain", "servovalve.gain",
+        "actuator.area",
+        "servovalve.flow_gain",
+        "servovalve.gain",
         "controller.displacement_conversion",
     ),
     "design compensation": (
-        "actuator.area", "actuator.leakage", "servovalve.flow_gain", "servovalve.gain",
-        "servovalve.delay", "controller.p_gain", "controller.force_conversion",
+        "actuator.area",
+        "actuator.leakage",
+        "servovalve.flow_gain",
+        "servovalve.gain",
+        "servovalve.delay",
+        "controller.p_gain",
+        "controller.force_conversion",
         "compensation.velocity_sensitivity",
     ),
     "check": (
-        "structure.mass", "structure.stiffness", "structure.damping", "structure.friction",
-        "servovalve.flow_gain", "actuator.area", "actuator.capacity",
-        "servovalve.rated_flow", "servovalve.rated_pressure", "hydraulics.supply_pressure",
+        "structure.mass",
+        "structure.stiffness",
+        "structure.damping",
+        "structure.friction",
+        "servovalve.flow_gain",
+        "actuator.area",
+        "actuator.capacity",
+        "servovalve.rated_flow",
+        "servovalve.rated_pressure",
+        "hydraulics.supply_pressure",
         "controller.force_conversion",
     ),
     "simulate": (
-        "structure.mass", "structure.stiffness", "structure.damping", "actuator.area",
-        "actuator.compressibility", "actuator.leakage", "servovalve.flow_gain",
-        "servovalve.pilot_flow_gain", "servovalve.pilot_time_constant", "servovalve.spool_area",
-        "servovalve.lvdt_gain", "servovalve.max_stroke", "hydraulics.supply_pressure",
-        "controller.p_gain", "controller.force_conversion",
+        "structure.mass",
+        "structure.stiffness",
+        "structure.damping",
+        "actuator.area",
+        "actuator.compressibility",
+        "actuator.leakage",
+        "servovalve.flow_gain",
+        "servovalve.pilot_flow_gain",
+        "servovalve.pilot_time_constant",
+        "servovalve.spool_area",
+        "servovalve.lvdt_gain",
+        "servovalve.max_stroke",
+        "hydraulics.supply_pressure",
+        "controller.p_gain",
+        "controller.force_conversion",
     ),
 }
 
@@ -403,4 +497,12 @@ def readiness(cfg: SystemConfig) -> dict[str, list[str]]:
     return {step: [k for k in keys if not cfg.has(k)] for step, keys in STEP_REQUIREMENTS.items()}
 
 
-__all__ = ["SCHEMA", "STEP_REQUIREMENTS", "KeySpec", "SystemConfig", "from_dict", "load_system", "readiness"]
+__all__ = [
+    "SCHEMA",
+    "STEP_REQUIREMENTS",
+    "KeySpec",
+    "SystemConfig",
+    "from_dict",
+    "load_system",
+    "readiness",
+]

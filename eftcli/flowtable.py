@@ -30,8 +30,29 @@ CONTROL_POINTS = np.round(np.linspace(-1.0, 1.0, 21), 10)
 _T42_POS = [102.2, 187.2, 260.4, 321.1, 369.8, 411.2, 441.0, 468.3, 495.7, 523.0]
 _T42_NEG = [-101.0, -188.2, -260.9, -324.2, -377.1, -419.9, -452.3, -480.2, -508.2, -536.2]
 # Table 8.2 "Average" column (in^3/s), x_v = -1.0 ... 1.0.
-_T82_AVG = [-515.9, -496.2, -476.4, -452.6, -419.0, -373.9, -321.2, -258.1, -186.6, -100.5, 0.0,
-            101.6, 185.4, 257.5, 317.3, 366.9, 408.3, 441.6, 464.4, 481.5, 498.7]
+_T82_AVG = [
+    -515.9,
+    -496.2,
+    -476.4,
+    -452.6,
+    -419.0,
+    -373.9,
+    -321.2,
+    -258.1,
+    -186.6,
+    -100.5,
+    0.0,
+    101.6,
+    185.4,
+    257.5,
+    317.3,
+    366.9,
+    408.3,
+    441.6,
+    464.4,
+    481.5,
+    498.7,
+]
 
 
 @dataclass(frozen=True)
@@ -59,7 +80,11 @@ class FlowCurve:
     def __post_init__(self) -> None:
         s = np.array(self.spool, dtype=float)
         q = np.array(self.flow, dtype=float)
-        e = np.array(self.extrapolated, dtype=bool) if np.size(self.extrapolated) else np.zeros(s.size, bool)
+        e = (
+            np.array(self.extrapolated, dtype=bool)
+            if np.size(self.extrapolated)
+            else np.zeros(s.size, bool)
+        )
         src = self.provenance.source
         if s.ndim != 1 or s.shape != q.shape or e.shape != s.shape:
             raise FormatError(f"{src}: spool, flow and extrapolated columns must have equal length")
@@ -69,7 +94,9 @@ class FlowCurve:
             raise FormatError(f"{src}: flow curve values must be finite")
         if not np.all(np.diff(s) > 0):
             k = int(np.argmin(np.diff(s) > 0))
-            raise FormatError(f"{src}: spool must be strictly increasing (point {k + 2}: {s[k + 1]:g} after {s[k]:g})")
+            raise FormatError(
+                f"{src}: spool must be strictly increasing (point {k + 2}: {s[k + 1]:g} after {s[k]:g})"
+            )
         if not (math.isclose(s[0], -1.0, abs_tol=1e-9) and math.isclose(s[-1], 1.0, abs_tol=1e-9)):
             raise FormatError(f"{src}: spool must run from -1 to 1, got {s[0]:g} to {s[-1]:g}")
         dq = np.diff(q)
@@ -111,8 +138,12 @@ class FlowCurve:
             return x
         if beyond != "extrapolate":
             raise OptionError(f"beyond must be 'clamp' or 'extrapolate', got {beyond!r}")
-        lo = (q - self.flow[0]) * (self.spool[1] - self.spool[0]) / (self.flow[1] - self.flow[0]) + self.spool[0]
-        hi = (q - self.flow[-1]) * (self.spool[-1] - self.spool[-2]) / (self.flow[-1] - self.flow[-2]) + self.spool[-1]
+        lo = (q - self.flow[0]) * (self.spool[1] - self.spool[0]) / (
+            self.flow[1] - self.flow[0]
+        ) + self.spool[0]
+        hi = (q - self.flow[-1]) * (self.spool[-1] - self.spool[-2]) / (
+            self.flow[-1] - self.flow[-2]
+        ) + self.spool[-1]
         return np.where(q < self.flow[0], lo, np.where(q > self.flow[-1], hi, x))
 
     def initial_gain(self) -> float:
@@ -129,8 +160,11 @@ class FlowCurve:
         if not (math.isfinite(factor) and factor > 0):
             raise OptionError(f"flow scale factor must be positive, got {factor!r}")
         return FlowCurve(
-            self.spool, self.flow * factor, self.extrapolated,
-            self.provenance.with_step(f"flow scaled by {factor:g}"), self.allow_flat,
+            self.spool,
+            self.flow * factor,
+            self.extrapolated,
+            self.provenance.with_step(f"flow scaled by {factor:g}"),
+            self.allow_flat,
         )
 
     @classmethod
@@ -175,7 +209,11 @@ def read_flow_table(path: str | os.PathLike[str], allow_flat: bool = False) -> F
     text = read_text(path)
     reader = csv.reader(io.StringIO(text))
     rows = [r for r in reader]
-    rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip()) and not r[0].lstrip().startswith("#")]
+    rows = [
+        r
+        for r in rows
+        if r and not (len(r) == 1 and not r[0].strip()) and not r[0].lstrip().startswith("#")
+    ]
     if not rows:
         raise FormatError(f"{path}: empty flow table")
     header = [h.strip().lower() for h in rows[0]]
@@ -198,6 +236,9 @@ def read_flow_table(path: str | os.PathLike[str], allow_flat: bool = False) -> F
         flow.append(q)
         ext.append(_parse_bool(row[i_e], where) if i_e is not None and i_e < len(row) else False)
     return FlowCurve(
-        np.array(spool), np.array(flow), np.array(ext, dtype=bool),
-        Provenance(str(path), sha256_file(path)), allow_flat,
+        np.array(spool),
+        np.array(flow),
+        np.array(ext, dtype=bool),
+        Provenance(str(path), sha256_file(path)),
+        allow_flat,
     )

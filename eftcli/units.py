@@ -6,7 +6,7 @@ multiplies a value in the named unit to give in/s^2.
 
 from __future__ import annotations
 
-from .constants import G, IN_PER_CM, IN_PER_FT, IN_PER_M
+from .constants import IN_PER_CM, IN_PER_FT, IN_PER_M, G
 from .errors import OptionError
 
 #: in/s^2 per unit, keyed by the names accepted by ``--units``.

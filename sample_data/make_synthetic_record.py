@@ -21,8 +21,10 @@ def main() -> None:
     write_at2(
         str(out),
         rec,
-        ("SYNTHETIC STRONG MOTION RECORD. MADE BY eftcli (eftcli.records.synthetic), SEED 2026.",
-         "KANAI-TAJIMI FILTERED NOISE f_g=2.5 Hz zeta_g=0.6, ENVELOPE 2/8 s, DECAY 0.25/s, SYN000"),
+        (
+            "SYNTHETIC STRONG MOTION RECORD. MADE BY eftcli (eftcli.records.synthetic), SEED 2026.",
+            "KANAI-TAJIMI FILTERED NOISE f_g=2.5 Hz zeta_g=0.6, ENVELOPE 2/8 s, DECAY 0.25/s, SYN000",
+        ),
         overwrite="--force" in sys.argv,
     )
     print(f"wrote {out} ({rec.npts} points at {rec.dt} s, PGA 0.3 g)")

@@ -52,7 +52,9 @@ def test_every_command_help_works_and_states_units():
         seen += 1
         for p in cmd.params:
             if getattr(p, "type", None) is not None and p.type.name == "float":
-                assert p.help and UNIT.search(p.help), f"eft {' '.join(path)} {p.opts}: help must state the unit: {p.help!r}"
+                assert p.help and UNIT.search(p.help), (
+                    f"eft {' '.join(path)} {p.opts}: help must state the unit: {p.help!r}"
+                )
     assert seen >= 4
 
 

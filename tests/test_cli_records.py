@@ -29,8 +29,25 @@ def _at2(tmp_path, values=(0.0, 0.1, -0.2, 0.0), header_npts=None):
 def test_make_command_from_sample_record(tmp_path, sdof_system):
     out = tmp_path / "cmd.txt"
     png = tmp_path / "cmd.png"
-    res = runner.invoke(app, ["make-command", str(SAMPLE), "--config", str(sdof_system), "--pga", "0.2",
-                              "--start", "1", "--end", "12", "--out", str(out), "--plot", str(png)])
+    res = runner.invoke(
+        app,
+        [
+            "make-command",
+            str(SAMPLE),
+            "--config",
+            str(sdof_system),
+            "--pga",
+            "0.2",
+            "--start",
+            "1",
+            "--end",
+            "12",
+            "--out",
+            str(out),
+            "--plot",
+            str(png),
+        ],
+    )
     assert res.exit_code == 0, res.output
     tr = read_command(out)
     assert tr.dt == 0.002 and tr.npts == 5501
@@ -43,8 +60,18 @@ def test_make_command_from_sample_record(tmp_path, sdof_system):
 def test_make_command_weight_and_mass_agree(tmp_path):
     rec = _at2(tmp_path)
     a, b = tmp_path / "a.txt", tmp_path / "b.txt"
-    assert runner.invoke(app, ["make-command", str(rec), "--weight", "15.5", "--out", str(a)]).exit_code == 0
-    assert runner.invoke(app, ["make-command", str(rec), "--mass", str(15.5 / G), "--out", str(b)]).exit_code == 0
+    assert (
+        runner.invoke(
+            app, ["make-command", str(rec), "--weight", "15.5", "--out", str(a)]
+        ).exit_code
+        == 0
+    )
+    assert (
+        runner.invoke(
+            app, ["make-command", str(rec), "--mass", str(15.5 / G), "--out", str(b)]
+        ).exit_code
+        == 0
+    )
     np.testing.assert_allclose(read_command(a).samples, read_command(b).samples, rtol=1e-12)
     # a_g = -0.2 g at 0.04 s: P_eff = +15.5*0.2 kip there
     assert read_command(a).samples[20] == pytest.approx(15.5 * 0.2)
@@ -57,7 +84,9 @@ def test_refuses_overwrite_without_force(tmp_path):
     res = runner.invoke(app, ["make-command", str(rec), "--weight", "10", "--out", str(out)])
     assert res.exit_code == 2 and "--force" in res.output
     assert out.read_text() == "keep me"
-    res = runner.invoke(app, ["make-command", str(rec), "--weight", "10", "--out", str(out), "--force"])
+    res = runner.invoke(
+        app, ["make-command", str(rec), "--weight", "10", "--out", str(out), "--force"]
+    )
     assert res.exit_code == 0 and read_command(out).npts == 31
 
 
@@ -89,7 +118,10 @@ def test_bad_options_exit_2_without_output(tmp_path, args, match):
     "make,match",
     [
         (lambda p: _at2(p, header_npts=9), "NPTS=9 but the file holds 4"),
-        (lambda p: (p / "r.at2").write_text("A\nB\nC\nno header\n1 2\n") and p / "r.at2", "no NPTS and DT"),
+        (
+            lambda p: (p / "r.at2").write_text("A\nB\nC\nno header\n1 2\n") and p / "r.at2",
+            "no NPTS and DT",
+        ),
         (lambda p: p / "missing.at2", "no such file"),
     ],
 )
@@ -105,11 +137,35 @@ def test_text_record_with_units(tmp_path):
     p = tmp_path / "acc.txt"
     p.write_text("0\n10\n-20\n0\n")
     out = tmp_path / "c.txt"
-    res = runner.invoke(app, ["make-command", str(p), "--mass", "0.04", "--units", "cm/s2",
-                              "--record-dt", "0.02", "--out", str(out)])
+    res = runner.invoke(
+        app,
+        [
+            "make-command",
+            str(p),
+            "--mass",
+            "0.04",
+            "--units",
+            "cm/s2",
+            "--record-dt",
+            "0.02",
+            "--out",
+            str(out),
+        ],
+    )
     assert res.exit_code == 0, res.output
-    res = runner.invoke(app, ["make-command", str(p), "--mass", "0.04", "--record-dt", "0.02",
-                              "--out", str(tmp_path / "d.txt")])
+    res = runner.invoke(
+        app,
+        [
+            "make-command",
+            str(p),
+            "--mass",
+            "0.04",
+            "--record-dt",
+            "0.02",
+            "--out",
+            str(tmp_path / "d.txt"),
+        ],
+    )
     assert res.exit_code == 2 and "--units" in res.output
 
 
@@ -148,7 +204,13 @@ def test_show_warns_about_step(tmp_path):
 def test_config_check(sdof_system, tmp_path):
     res = runner.invoke(app, ["config", "check", str(sdof_system)])
     assert res.exit_code == 0, res.output
-    for text in ("structure.mass", "kip*s^2/in", "servovalve.flow_gain", "1002.8", "natural frequency"):
+    for text in (
+        "structure.mass",
+        "kip*s^2/in",
+        "servovalve.flow_gain",
+        "1002.8",
+        "natural frequency",
+    ):
         assert text in res.output
     bad = tmp_path / "bad.toml"
     bad.write_text("[structure]\nmass = -1\n")

@@ -128,7 +128,9 @@ def test_bad_make_command_arguments(kwargs, err, match):
 def test_sweep_formula_and_ends():
     res = make_sweep(0.5, 10.0, 32.0, 0.002)
     t = res.trace.times()
-    np.testing.assert_allclose(res.trace.samples[:-1], 0.5 * np.sin(2 * np.pi * (10 / 32) * t[:-1] ** 2 / 2))
+    np.testing.assert_allclose(
+        res.trace.samples[:-1], 0.5 * np.sin(2 * np.pi * (10 / 32) * t[:-1] ** 2 / 2)
+    )
     assert res.trace.samples[0] == 0.0 and res.trace.samples[-1] == 0.0
     assert not res.tapered_end
     odd = make_sweep(1.0, 10.25, 10.0, 0.002)
@@ -145,7 +147,9 @@ def test_golden_command_file(tmp_path):
     assert got[0].startswith("#") and got[0] == want[0]
     assert got[1] == want[1] == "51" and float(got[2]) == float(want[2]) == 0.002
     assert all(line == "" for line in got[3:10])
-    np.testing.assert_allclose([float(v) for v in got[10:]], [float(v) for v in want[10:]], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(
+        [float(v) for v in got[10:]], [float(v) for v in want[10:]], rtol=1e-9, atol=1e-15
+    )
 
 
 def test_values_keep_seven_significant_digits(tmp_path):
@@ -158,7 +162,9 @@ def test_values_keep_seven_significant_digits(tmp_path):
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.lists(st.floats(-50, 50, allow_nan=False, allow_subnormal=False), min_size=2, max_size=60))
+@given(
+    st.lists(st.floats(-50, 50, allow_nan=False, allow_subnormal=False), min_size=2, max_size=60)
+)
 def test_write_read_round_trip(tmp_path_factory, values):
     tr = Trace(np.array(values), 0.002, "kip", name="force")
     path = tmp_path_factory.mktemp("cmd") / "c.txt"

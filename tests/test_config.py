@@ -34,7 +34,16 @@ def test_damping_from_ratio_and_back():
 
 
 def test_derived_valve_gain_and_delay():
-    cfg = from_dict({"servovalve": {"lvdt_gain": 90.91, "max_stroke": 0.11, "spool_area": 0.3044, "pilot_flow_gain": 0.644}})
+    cfg = from_dict(
+        {
+            "servovalve": {
+                "lvdt_gain": 90.91,
+                "max_stroke": 0.11,
+                "spool_area": 0.3044,
+                "pilot_flow_gain": 0.644,
+            }
+        }
+    )
     assert cfg.require("servovalve.gain") == pytest.approx(0.1, rel=1e-3)  # Eq. 3.47
     assert cfg.require("servovalve.delay") == pytest.approx(0.0052, abs=1e-4)  # Eq. 4.6: 5.2 ms
 
@@ -49,7 +58,9 @@ def test_defaults():
 
 def test_missing_key_names_key_and_purpose():
     cfg = from_dict({"structure": {"stiffness": 4.0}}, source="s.toml")
-    with pytest.raises(MissingKeyError, match=r"s.toml: \[structure\] mass .* required for make-command"):
+    with pytest.raises(
+        MissingKeyError, match=r"s.toml: \[structure\] mass .* required for make-command"
+    ):
         cfg.require("structure.mass", "make-command")
     assert not cfg.has("structure.mass")
     assert cfg.optional("structure.mass") is None

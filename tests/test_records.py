@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from eftcli.constants import G, IN_PER_CM, IN_PER_M
+from eftcli.constants import IN_PER_CM, IN_PER_M, G
 from eftcli.errors import EftError, FormatError, OptionError, UnknownFormatError
 from eftcli.records import read_record
 from eftcli.records.at2 import write_at2
@@ -18,7 +18,8 @@ VALUES = [0.001, -0.002, 0.0035, -0.004, 0.005, -0.006, 0.007]
 
 def _body(values, per_line=5):
     return "\n".join(
-        "".join(f"{v:15.7E}" for v in values[i : i + per_line]) for i in range(0, len(values), per_line)
+        "".join(f"{v:15.7E}" for v in values[i : i + per_line])
+        for i in range(0, len(values), per_line)
     )
 
 
@@ -73,9 +74,18 @@ def test_real_elcentro(elcentro):
         (LEGACY.format(n=5) + _body([0.1, 0.2, 0.3]), "NPTS=5 but the file holds 3"),
         (LEGACY.format(n=3) + "0.1 abc 0.3\n", "not a number"),
         (LEGACY.format(n=3) + "0.1 nan 0.3\n", "not a number"),
-        (LEGACY.format(n=3).replace(".01000", "0.0000") + _body([0.1, 0.2, 0.3]), "DT must be positive"),
-        (LEGACY.format(n=3).replace("UNITS OF G", "UNITS OF FURLONGS") + "0.1 0.2 0.3\n", "unrecognised units"),
-        (LEGACY.format(n=3).replace("IN UNITS OF G", "") + "0.1 0.2 0.3\n", "does not state the units"),
+        (
+            LEGACY.format(n=3).replace(".01000", "0.0000") + _body([0.1, 0.2, 0.3]),
+            "DT must be positive",
+        ),
+        (
+            LEGACY.format(n=3).replace("UNITS OF G", "UNITS OF FURLONGS") + "0.1 0.2 0.3\n",
+            "unrecognised units",
+        ),
+        (
+            LEGACY.format(n=3).replace("IN UNITS OF G", "") + "0.1 0.2 0.3\n",
+            "does not state the units",
+        ),
     ],
 )
 def test_bad_at2(tmp_path, text, match):

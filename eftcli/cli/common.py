@@ -18,7 +18,9 @@ import typer
 
 FORCE = typer.Option(False, "--force", help="Overwrite existing output files.")
 CONFIG = typer.Option(..., "--config", "-c", help="System file (TOML; kip, in, s, ksi, in^3/s).")
-CONFIG_OPTIONAL = typer.Option(None, "--config", "-c", help="System file (TOML; kip, in, s, ksi, in^3/s).")
+CONFIG_OPTIONAL = typer.Option(
+    None, "--config", "-c", help="System file (TOML; kip, in, s, ksi, in^3/s)."
+)
 PLOT = typer.Option(None, "--plot", help="Also write a figure to this PNG file.")
 STORE = typer.Option(None, "--store", help="Also record the result in this campaign file (HDF5).")
 

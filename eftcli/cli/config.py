@@ -36,7 +36,10 @@ def check(
     ready = readiness(cfg)
     print_table(
         "Steps",
-        [(step, "ready" if not miss else "missing " + ", ".join(miss)) for step, miss in ready.items()],
+        [
+            (step, "ready" if not miss else "missing " + ", ".join(miss))
+            for step, miss in ready.items()
+        ],
         ("step", "status"),
     )
     note(f"sha256 {cfg.sha256}")

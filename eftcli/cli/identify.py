@@ -1,9 +1,536 @@
-"""`eft` commands of this step (being built)."""
+"""`eft identify valve|flow|stiffness|damping`: the identification half of Appendix 3.
+
+Each command reads recorded lab runs (:func:`eftcli.runs.read_run`), calls one function
+of :mod:`eftcli.identify`, prints what was fitted from which data and how well, and writes
+the result (JSON, or the Table A3.1 CSV for the flow curve).
+"""
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import typer
+
+from .common import CONFIG_OPTIONAL, FORCE, PLOT, STORE, command_line, note, print_table
+
+TIME = typer.Option("time", "--time", help="Name of the time column (s) of CSV runs.")
+SCALE = typer.Option(
+    None,
+    "--scale",
+    help="COL=FACTOR: multiply a column after reading, e.g. spool=0.1 for a spool LVDT in V "
+    "(10 V = 100 % opening); repeatable. Factor in project units per recorded unit.",
+)
+DROP_NAN = typer.Option(
+    False, "--drop-nan", help="Trim rows with missing values at the start and end of a run."
+)
+
+
+def _check_outputs(force: bool, *paths: Path | None) -> None:
+    from ..fileio import check_output
+
+    for p in paths:
+        if p is not None:
+            check_output(p, force)
+
+
+def _read(path: Path, time: str, scale: list[str] | None, drop_nan: bool, require: list[str]):
+    from ..runs import parse_scale, read_run
+
+    return read_run(
+        path, time=time, scale=parse_scale(scale or []), drop_nan=drop_nan, require=require
+    )
+
+
+def _store(
+    store: Path | None,
+    step: str,
+    result: dict,
+    units: dict,
+    inputs: list[Path],
+    tables: dict | None = None,
+) -> None:
+    if store is None:
+        return
+    from ..store import record_result
+
+    where = record_result(
+        store,
+        step,
+        result,
+        units=units,
+        inputs=[str(p) for p in inputs],
+        command_line=command_line(),
+        tables=tables,
+    )
+    note(f"recorded in {store}:{where}")
+
+
+def _opt(value: float | None) -> float | str:
+    return "not reached" if value is None else value
+
+
+def valve(
+    file: Path = typer.Argument(
+        ..., help="Blocked-actuator sinesweep run (CSV with a time column, s, or HDF5)."
+    ),
+    input: str = typer.Option("valve_command", "--input", help="Channel of the valve command (V)."),
+    output: str = typer.Option(
+        "spool", "--output", help="Channel of the spool opening (fraction of full opening)."
+    ),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Write the result as JSON to this file."
+    ),
+    f_max: float = typer.Option(50.0, "--f-max", help="Highest frequency of the model fit (Hz)."),
+    coherence_min: float = typer.Option(
+        0.9, "--coherence-min", help="Smallest coherence of a fitted point (-, 0-1)."
+    ),
+    regression_f_max: float = typer.Option(
+        20.0,
+        "--regression-f-max",
+        help="Highest frequency of the phase regression for the delay (Hz).",
+    ),
+    segment: int | None = typer.Option(
+        None, "--segment", help="Welch segment length (samples); default about 4 s."
+    ),
+    time: str = TIME,
+    scale: list[str] | None = SCALE,
+    drop_nan: bool = DROP_NAN,
+    config: Path | None = CONFIG_OPTIONAL,
+    plot: Path | None = PLOT,
+    store: Path | None = STORE,
+    force: bool = FORCE,
+) -> None:
+    """Servovalve dynamics from a sinesweep: H1 response, Eq. (A3.4) fit, delay (Eq. 4.6)."""
+    from ..identify.valve import UNITS, identify_valve
+
+    _check_outputs(force, out, plot)
+    cfg = None
+    if config is not None:
+        from ..config import load_system
+
+        cfg = load_system(config)
+    run = _read(file, time, scale, drop_nan, [input, output])
+    r = identify_valve(
+        run,
+        input=input,
+        output=output,
+        f_max=f_max,
+        coherence_min=coherence_min,
+        regression_f_max=regression_f_max,
+        segment_length=segment,
+    )
+    rows = [
+        ("valve gain K_s", r.gain, "1/V"),
+        ("natural frequency", r.natural_frequency_hz, "Hz"),
+        ("damping ratio", r.damping_ratio, "-"),
+        ("delay 2 zeta/omega (Eq. 4.6)", r.delay_ms, "ms"),
+        ("delay, phase regression", r.delay_regression_ms, "ms"),
+        ("fit RMS relative error", r.fit_rms_error, "-"),
+        ("points fitted", r.points_fitted, f"<= {r.f_max:g} Hz, coherence >= {r.coherence_min:g}"),
+    ]
+    print_table(f"Servovalve dynamics from {file} ({run.npts} samples at {run.rate:g} Hz)", rows)
+    print_table(
+        "Thesis-style estimates (Appendix 3, Eq. 2.34)",
+        [
+            ("gain (low-frequency asymptote)", r.thesis_gain, "1/V"),
+            ("90-degree phase frequency", _opt(r.thesis_natural_frequency_hz), "Hz"),
+            ("damping 1/(2|H|/K_s)", _opt(r.thesis_damping_ratio), "-"),
+            ("delay", _opt(r.thesis_delay_ms), "ms"),
+        ],
+    )
+    result = r.to_dict()
+    if cfg is not None:
+        spec = [
+            ("valve gain", cfg.optional("servovalve.gain"), r.gain, "1/V"),
+            ("delay", cfg.optional("servovalve.delay"), r.delay_ms / 1e3, "s"),
+        ]
+        print_table(
+            f"Against {config}",
+            [(n, s, v, u) for n, s, v, u in spec if s is not None],
+            ("quantity", "system file", "identified", "unit"),
+        )
+    if out is not None:
+        from ..fileio import write_json
+
+        write_json(out, result, force)
+        note(f"wrote {out}")
+    if plot is not None:
+        from ..plots.identify import plot_valve
+
+        plot_valve(r, plot, force)
+        note(f"wrote {plot}")
+    fr = r.frequency_response
+    _store(
+        store,
+        "identify/valve",
+        result,
+        UNITS,
+        [file],
+        {
+            "frequency_response": {
+                "frequency": fr.frequency,
+                "magnitude": fr.magnitude(),
+                "phase_deg": fr.phase_deg(),
+                "coherence": fr.coherence,
+                "fitted": fr.used.astype(int),
+            }
+        },
+    )
+
+
+def flow(
+    runs: list[Path] = typer.Argument(
+        ..., help="Displacement-controlled runs in air (CSV with a time column, s, or HDF5)."
+    ),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Flow table CSV to write (Table A3.1 layout; flow in in^3/s)."
+    ),
+    area: float | None = typer.Option(
+        None, "--area", help="Piston area A (in^2); default [actuator] area of --config."
+    ),
+    displacement: str = typer.Option(
+        "displacement", "--displacement", help="Channel of the piston displacement (in)."
+    ),
+    spool: str = typer.Option(
+        "spool", "--spool", help="Channel of the spool opening (fraction of full opening)."
+    ),
+    pressure: str | None = typer.Option(
+        None,
+        "--pressure",
+        help="Channel of the load pressure (ksi): adds K_a dP/dt + C_l P (Eq. 3.37); needs --config.",
+    ),
+    cutoff: float | None = typer.Option(
+        None,
+        "--cutoff",
+        help="Zero-phase low-pass cutoff applied to the displacement before differencing (Hz), e.g. 20x the run frequency for noisy fast-sampled runs; default none.",
+    ),
+    stencil: int = typer.Option(
+        5, "--stencil", help="Points of the central difference for the velocity (3 or 5)."
+    ),
+    half_width: float = typer.Option(
+        0.05,
+        "--half-width",
+        help="Half width of the window around each control point (fraction of full opening).",
+    ),
+    min_samples: int = typer.Option(
+        12,
+        "--min-samples",
+        help="Fewest samples in a window for a run to cover a control point (samples).",
+    ),
+    allow_flat: bool = typer.Option(
+        False,
+        "--allow-flat",
+        help="Accept equal neighbouring flows (a flat, non-invertible segment).",
+    ),
+    json_out: Path | None = typer.Option(
+        None, "--json", help="Also write the summary (gain, spread, method) as JSON to this file."
+    ),
+    time: str = TIME,
+    scale: list[str] | None = SCALE,
+    drop_nan: bool = DROP_NAN,
+    config: Path | None = CONFIG_OPTIONAL,
+    plot: Path | None = PLOT,
+    store: Path | None = STORE,
+    force: bool = FORCE,
+) -> None:
+    """No-load flow curve from runs at several amplitudes (Section 4.2.5, Table A3.1)."""
+    from ..errors import OptionError
+    from ..identify.flow import UNITS, identify_flow, write_flow_table
+
+    _check_outputs(force, out, json_out, plot)
+    cfg = None
+    if config is not None:
+        from ..config import load_system
+
+        cfg = load_system(config)
+    if area is None:
+        if cfg is None:
+            raise OptionError(
+                "--area: give the piston area (in^2) or a --config with [actuator] area"
+            )
+        area = cfg.require("actuator.area", "the flow identification")
+    ka = cl = None
+    if pressure is not None:
+        if cfg is None:
+            raise OptionError(
+                "--pressure needs --config for [actuator] compressibility and leakage"
+            )
+        ka = cfg.require("actuator.compressibility", "the flow with --pressure (Eq. 3.37)")
+        cl = cfg.require("actuator.leakage", "the flow with --pressure (Eq. 3.37)")
+    spec = cfg.optional("servovalve.flow_gain") if cfg is not None else None
+    need = [displacement, spool, *([pressure] if pressure else [])]
+    data = [_read(p, time, scale, drop_nan, need) for p in runs]
+    r = identify_flow(
+        data,
+        [p.stem for p in runs],
+        area=area,
+        displacement=displacement,
+        spool=spool,
+        pressure=pressure,
+        compressibility=ka,
+        leakage=cl,
+        cutoff_hz=cutoff,
+        stencil=stencil,
+        half_width=half_width,
+        min_samples=min_samples,
+        allow_flat=allow_flat,
+        spec_flow_gain=spec,
+    )
+    rows = []
+    for i, s in enumerate(r.spool):
+        nruns = sum(math.isfinite(run.flow[i]) for run in r.runs)
+        spread = float(r.spread[i])
+        rows.append(
+            (
+                f"{s:+.1f}",
+                f"{r.flow[i]:.2f}",
+                "yes" if r.extrapolated[i] else "",
+                nruns,
+                int(r.samples[i]),
+                f"{spread:.2f}" if math.isfinite(spread) else "",
+            )
+        )
+    print_table(
+        f"Flow curve from {len(runs)} run(s), {r.method}",
+        rows,
+        ("spool (-)", "flow (in^3/s)", "extrapolated", "runs", "samples", "spread (in^3/s)"),
+    )
+    summary = [
+        ("initial flow gain (slope at 0)", r.initial_gain, "in^3/s"),
+        ("largest run-to-run spread", r.max_spread_percent(), "% of flow"),
+    ]
+    if spec is not None:
+        summary += [
+            ("specified K_v", spec, "in^3/s"),
+            ("identified / specified", r.initial_gain / spec, "-"),
+        ]
+    print_table("Summary", summary)
+    for run in r.runs:
+        note(
+            f"{run.name}: peak spool {run.peak_spool:.3f}, covers "
+            f"{sum(math.isfinite(v) for v in run.flow)} control points"
+        )
+    write_flow_table(r, out, force)
+    note(f"wrote {out}")
+    result = r.to_dict()
+    if json_out is not None:
+        from ..fileio import write_json
+
+        write_json(json_out, result, force)
+        note(f"wrote {json_out}")
+    if plot is not None:
+        from ..plots.identify import plot_flow
+
+        plot_flow(r, plot, force)
+        note(f"wrote {plot}")
+    _store(store, "identify/flow", result, UNITS, list(runs), {"flow_curve": r.table()})
+
+
+def stiffness(
+    file: Path = typer.Argument(
+        ...,
+        help="Static loading test (CSV or HDF5 with displacement (in) and force (kip) columns).",
+    ),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Write the result as JSON to this file."
+    ),
+    bilinear: bool = typer.Option(
+        False,
+        "--bilinear",
+        help="Fit initial stiffness, reduced stiffness and the precompression (Section 4.4).",
+    ),
+    displacement: str = typer.Option(
+        "displacement", "--displacement", help="Column of the displacement (in)."
+    ),
+    force_column: str = typer.Option("force", "--force-column", help="Column of the force (kip)."),
+    scale: list[str] | None = SCALE,
+    plot: Path | None = PLOT,
+    store: Path | None = STORE,
+    force: bool = FORCE,
+) -> None:
+    """Least-squares stiffness from a static loading test (Fig. 4.10)."""
+    from ..identify.structure import STIFFNESS_UNITS, identify_stiffness
+    from ..runs import parse_scale, read_table
+
+    _check_outputs(force, out, plot)
+    table = read_table(file, scale=parse_scale(scale or []), require=[displacement, force_column])
+    r = identify_stiffness(
+        table.column(displacement), table.column(force_column), bilinear=bilinear, source=str(file)
+    )
+    rows = [("stiffness k", r.stiffness, "kip/in")]
+    if r.stiffness_2 is not None:
+        rows += [
+            ("stiffness beyond precompression k_2", r.stiffness_2, "kip/in"),
+            ("precompression", r.precompression, "in"),
+        ]
+    rows += [
+        ("R^2", r.r_squared, "-"),
+        ("RMS force residual", r.rms_error, "kip"),
+        ("points", r.samples, ""),
+    ]
+    print_table(f"Stiffness ({r.model} fit through the origin) from {file}", rows)
+    result = r.to_dict()
+    if out is not None:
+        from ..fileio import write_json
+
+        write_json(out, result, force)
+        note(f"wrote {out}")
+    if plot is not None:
+        from ..plots.identify import plot_stiffness
+
+        plot_stiffness(r, plot, force)
+        note(f"wrote {plot}")
+    _store(store, "identify/stiffness", result, STIFFNESS_UNITS, [file])
+
+
+def damping(
+    file: Path = typer.Argument(
+        ..., help="Free-vibration run from release (CSV with a time column, s, or HDF5)."
+    ),
+    out: Path | None = typer.Option(
+        None, "--out", "-o", help="Write the result as JSON to this file."
+    ),
+    weight: float | None = typer.Option(
+        None, "--weight", help="Structural weight W (kip), m = W/g; default from --config."
+    ),
+    stiffness: float | None = typer.Option(
+        None, "--stiffness", help="Initial stiffness k (kip/in); default from --config."
+    ),
+    response: str = typer.Option(
+        "displacement",
+        "--response",
+        help="Response compared with the simulation: displacement (in) or velocity (in/s).",
+    ),
+    displacement: str = typer.Option(
+        "displacement", "--displacement", help="Channel of the displacement (in)."
+    ),
+    velocity: str = typer.Option("velocity", "--velocity", help="Channel of the velocity (in/s)."),
+    force_column: str | None = typer.Option(
+        None,
+        "--force-column",
+        help="Channel of a measured actuator force used as input (kip, Section 7.3.1); default free vibration.",
+    ),
+    fit_mass: bool = typer.Option(
+        False, "--fit-mass", help="Also fit the mass (kip*s^2/in), as in Section 8.2."
+    ),
+    substeps: int = typer.Option(10, "--substeps", help="Integration steps per sample (-)."),
+    time: str = TIME,
+    scale: list[str] | None = SCALE,
+    drop_nan: bool = DROP_NAN,
+    config: Path | None = CONFIG_OPTIONAL,
+    plot: Path | None = PLOT,
+    store: Path | None = STORE,
+    force: bool = FORCE,
+) -> None:
+    """Viscous damping and Coulomb friction (and mass) from a free vibration (Eq. 3.38)."""
+    import dataclasses
+
+    from ..constants import G
+    from ..errors import OptionError
+    from ..identify.structure import DAMPING_UNITS, identify_damping
+
+    _check_outputs(force, out, plot)
+    cfg = None
+    if config is not None:
+        from ..config import load_system
+
+        cfg = load_system(config)
+    if weight is None:
+        if cfg is None:
+            raise OptionError(
+                "--weight: give the structural weight (kip) or a --config with [structure] weight"
+            )
+        mass = cfg.require("structure.mass", "the damping identification")
+    else:
+        if not weight > 0:
+            raise OptionError(f"--weight {weight!r}: must be positive (kip)")
+        mass = weight / G
+    if cfg is not None and cfg.has("structure.stiffness"):
+        from ..response import spring_force
+
+        spring = spring_force(cfg)
+        if stiffness is not None:
+            spring = dataclasses.replace(
+                spring,
+                stiffness=stiffness,
+                stiffness_2=stiffness if spring.kind == "linear" else spring.stiffness_2,
+            )
+    elif stiffness is not None:
+        spring = stiffness
+    else:
+        raise OptionError(
+            "--stiffness: give the stiffness (kip/in) or a --config with [structure] stiffness"
+        )
+    need = [
+        displacement if response == "displacement" else velocity,
+        *([force_column] if force_column else []),
+    ]
+    run = _read(file, time, scale, drop_nan, need)
+    r = identify_damping(
+        run,
+        mass=mass,
+        spring=spring,
+        response=response,
+        velocity=velocity,
+        displacement=displacement,
+        force=force_column,
+        fit_mass=fit_mass,
+        substeps=substeps,
+    )
+    ci = r.confidence_95
+
+    def band(key: str) -> str:
+        lo, hi = ci.get(key, [None, None])
+        return "" if lo is None or hi is None else f"{lo:.4g} .. {hi:.4g}"
+
+    unit = "in" if response == "displacement" else "in/s"
+    print_table(
+        f"Free-vibration fit ({r.spring} spring, {response}) from {file}, first {r.fit_duration:.3g} s",
+        [
+            ("damping ratio", r.damping_ratio, "-", band("damping_ratio")),
+            (
+                "damping coefficient c",
+                r.damping_coefficient,
+                "kip*s/in",
+                band("damping_coefficient"),
+            ),
+            ("friction F_c", r.friction, "kip", band("friction")),
+            (
+                "mass" + (" (fitted)" if fit_mass else " (given)"),
+                r.mass,
+                "kip*s^2/in",
+                band("mass"),
+            ),
+            ("natural frequency", r.natural_frequency_hz, "Hz", band("natural_frequency_hz")),
+            ("RMS residual", r.rms_error, unit, ""),
+            ("model evaluations", r.evaluations, "", ""),
+        ],
+        ("quantity", "value", "unit", "95 % interval"),
+    )
+    result = r.to_dict()
+    if out is not None:
+        from ..fileio import write_json
+
+        write_json(out, result, force)
+        note(f"wrote {out}")
+    if plot is not None:
+        from ..plots.identify import plot_damping
+
+        plot_damping(r, plot, force)
+        note(f"wrote {plot}")
+    _store(store, "identify/damping", result, DAMPING_UNITS, [file])
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add ``eft identify valve|flow|stiffness|damping`` to the root app."""
+    grp = typer.Typer(
+        help="Identification of Appendix 3 from recorded lab runs: servovalve dynamics, flow "
+        "curve, stiffness, damping and friction.",
+        no_args_is_help=True,
+    )
+    grp.command("valve")(valve)
+    grp.command("flow")(flow)
+    grp.command("stiffness")(stiffness)
+    grp.command("damping")(damping)
+    app.add_typer(grp, name="identify")

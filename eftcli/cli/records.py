@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 
 import typer
@@ -10,7 +10,7 @@ import typer
 from .common import FORCE, PLOT, note, print_table
 
 
-class Units(str, Enum):
+class Units(StrEnum):
     """Acceleration units of a record that does not state them."""
 
     g = "g"
@@ -20,7 +20,7 @@ class Units(str, Enum):
     ft_s2 = "ft/s2"
 
 
-class RecordFormat(str, Enum):
+class RecordFormat(StrEnum):
     """Record formats (see eftcli.records.FORMATS)."""
 
     at2 = "at2"
@@ -35,26 +35,57 @@ def register(app: typer.Typer) -> None:
 
 
 def make_command(
-    record: Path = typer.Argument(..., help="Ground-motion record: PEER AT2, or text/CSV (1 column + --record-dt, or time,acceleration)."),
-    out: Path = typer.Option(..., "--out", "-o", help="Command file to write (Appendix 5 format, kip)."),
-    weight: float | None = typer.Option(None, "--weight", help="Structural weight W, kip (m = W/g, g = 386.1 in/s^2)."),
+    record: Path = typer.Argument(
+        ...,
+        help="Ground-motion record: PEER AT2, or text/CSV (1 column + --record-dt, or time,acceleration).",
+    ),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Command file to write (Appendix 5 format, kip)."
+    ),
+    weight: float | None = typer.Option(
+        None, "--weight", help="Structural weight W, kip (m = W/g, g = 386.1 in/s^2)."
+    ),
     mass: float | None = typer.Option(None, "--mass", help="Structural mass m, kip*s^2/in."),
-    config: Path | None = typer.Option(None, "--config", "-c", help="Take the mass from this system file ([structure] mass or weight)."),
-    scale: float | None = typer.Option(None, "--scale", help="Factor on the record's accelerations (dimensionless)."),
-    pga: float | None = typer.Option(None, "--pga", help="Scale the segment to this peak ground acceleration, g."),
-    start: float | None = typer.Option(None, "--start", help="Start of the segment to use, s of record time."),
-    end: float | None = typer.Option(None, "--end", help="End of the segment to use, s of record time."),
+    config: Path | None = typer.Option(
+        None,
+        "--config",
+        "-c",
+        help="Take the mass from this system file ([structure] mass or weight).",
+    ),
+    scale: float | None = typer.Option(
+        None, "--scale", help="Factor on the record's accelerations (dimensionless)."
+    ),
+    pga: float | None = typer.Option(
+        None, "--pga", help="Scale the segment to this peak ground acceleration, g."
+    ),
+    start: float | None = typer.Option(
+        None, "--start", help="Start of the segment to use, s of record time."
+    ),
+    end: float | None = typer.Option(
+        None, "--end", help="End of the segment to use, s of record time."
+    ),
     dt: float = typer.Option(0.002, "--dt", help="Output time step, s (linear interpolation)."),
-    taper: float = typer.Option(0.5, "--taper", help="Cosine taper length, s, at an end that is not zero."),
-    max_force: float | None = typer.Option(None, "--max-force", help="Refuse a command whose peak |force| exceeds this, kip."),
-    units: Units | None = typer.Option(None, "--units", help="Acceleration units where the file does not state them."),
-    record_dt: float | None = typer.Option(None, "--record-dt", help="Time step of a one-column text record, s."),
-    fmt: RecordFormat | None = typer.Option(None, "--format", help="Record format (default: detected)."),
+    taper: float = typer.Option(
+        0.5, "--taper", help="Cosine taper length, s, at an end that is not zero."
+    ),
+    max_force: float | None = typer.Option(
+        None, "--max-force", help="Refuse a command whose peak |force| exceeds this, kip."
+    ),
+    units: Units | None = typer.Option(
+        None, "--units", help="Acceleration units where the file does not state them."
+    ),
+    record_dt: float | None = typer.Option(
+        None, "--record-dt", help="Time step of a one-column text record, s."
+    ),
+    fmt: RecordFormat | None = typer.Option(
+        None, "--format", help="Record format (default: detected)."
+    ),
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:
     """Write the effective-force command P_eff = -m*a_g (kip, Eq. 1.2) of a ground-motion record."""
-    from ..commands import make_command as build, write_command
+    from ..commands import make_command as build
+    from ..commands import write_command
     from ..constants import G
     from ..errors import OptionError
     from ..fileio import check_output
@@ -63,7 +94,11 @@ def make_command(
     check_output(out, force)
     if plot is not None:
         check_output(plot, force)
-    given = [n for n, v in (("--weight", weight), ("--mass", mass), ("--config", config)) if v is not None]
+    given = [
+        n
+        for n, v in (("--weight", weight), ("--mass", mass), ("--config", config))
+        if v is not None
+    ]
     if len(given) != 1:
         raise OptionError("give exactly one of --weight (kip), --mass (kip*s^2/in) or --config")
     if weight is not None:
@@ -76,8 +111,23 @@ def make_command(
         from ..config import load_system
 
         m = load_system(config).require("structure.mass", "make-command")  # type: ignore[arg-type]
-    rec = read_record(record, format=fmt.value if fmt else None, units=units.value if units else None, dt=record_dt)
-    res = build(rec, mass=m, scale=scale, pga=pga, start=start, end=end, dt=dt, taper=taper, max_force=max_force)
+    rec = read_record(
+        record,
+        format=fmt.value if fmt else None,
+        units=units.value if units else None,
+        dt=record_dt,
+    )
+    res = build(
+        rec,
+        mass=m,
+        scale=scale,
+        pga=pga,
+        start=start,
+        end=end,
+        dt=dt,
+        taper=taper,
+        max_force=max_force,
+    )
     write_command(out, res.trace, res.note(), overwrite=force)
     peak, t_peak = res.trace.peak()
     print_table(
@@ -97,7 +147,9 @@ def make_command(
     )
     for end_name, tapered in (("start", res.tapered_start), ("end", res.tapered_end)):
         if tapered:
-            note(f"the segment does not {end_name} at zero: cosine taper of {res.taper:g} s applied at the {end_name}")
+            note(
+                f"the segment does not {end_name} at zero: cosine taper of {res.taper:g} s applied at the {end_name}"
+            )
     if plot is not None:
         from ..plots.records import plot_command
 
@@ -106,17 +158,22 @@ def make_command(
 
 
 def make_sweep(
-    out: Path = typer.Option(..., "--out", "-o", help="Command file to write (Appendix 5 format, kip)."),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Command file to write (Appendix 5 format, kip)."
+    ),
     amplitude: float = typer.Option(..., "--amplitude", "-a", help="Sweep amplitude A, kip."),
     f_max: float = typer.Option(10.0, "--f-max", help="Frequency reached at the end, Hz."),
     duration: float = typer.Option(32.0, "--duration", help="Sweep duration T, s."),
     dt: float = typer.Option(0.002, "--dt", help="Time step, s."),
-    taper: float = typer.Option(0.5, "--taper", help="Cosine taper at the end, s, when f_max*T is not an integer."),
+    taper: float = typer.Option(
+        0.5, "--taper", help="Cosine taper at the end, s, when f_max*T is not an integer."
+    ),
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:
     """Write the sinesweep command A sin(2 pi (f_max/T) t^2/2) (kip, Section 4.6)."""
-    from ..commands import make_sweep as build, write_command
+    from ..commands import make_sweep as build
+    from ..commands import write_command
     from ..fileio import check_output
 
     check_output(out, force)
@@ -124,16 +181,22 @@ def make_sweep(
     write_command(out, res.trace, res.note(), overwrite=force)
     print_table(
         f"Sinesweep command {out}",
-        [("points N", res.trace.npts, ""), ("time step", res.trace.dt, "s"),
-         ("duration", res.trace.duration, "s"), ("amplitude", amplitude, "kip"),
-         ("frequency range", f"0 to {f_max:g}", "Hz")],
+        [
+            ("points N", res.trace.npts, ""),
+            ("time step", res.trace.dt, "s"),
+            ("duration", res.trace.duration, "s"),
+            ("amplitude", amplitude, "kip"),
+            ("frequency range", f"0 to {f_max:g}", "Hz"),
+        ],
     )
     if res.tapered_end:
         note(f"f_max*T is not an integer: cosine taper of {taper:g} s applied at the end")
     if plot is not None:
         from ..plots.records import plot_command
 
-        plot_command(res.trace, plot, title=f"sinesweep {amplitude:g} kip, 0-{f_max:g} Hz", overwrite=force)
+        plot_command(
+            res.trace, plot, title=f"sinesweep {amplitude:g} kip, 0-{f_max:g} Hz", overwrite=force
+        )
 
 
 def show(
@@ -151,14 +214,22 @@ def show(
     peak, t_peak = trace.peak()
     print_table(
         f"Command file {file}",
-        [("note", trace.provenance.description[:80], ""), ("points N", trace.npts, ""),
-         ("time step", trace.dt, "s"), ("duration", trace.duration, "s"),
-         ("peak force", peak, "kip"), ("time of peak", t_peak, "s"), ("RMS force", trace.rms(), "kip")],
+        [
+            ("note", trace.provenance.description[:80], ""),
+            ("points N", trace.npts, ""),
+            ("time step", trace.dt, "s"),
+            ("duration", trace.duration, "s"),
+            ("peak force", peak, "kip"),
+            ("time of peak", t_peak, "s"),
+            ("RMS force", trace.rms(), "kip"),
+        ],
     )
     s = trace.samples
     for name, v in (("starts", s[0]), ("ends", s[-1])):
         if v != 0.0:
-            note(f"warning: the command {name} at {v:.6g} kip, not zero: the actuator would see a step")
+            note(
+                f"warning: the command {name} at {v:.6g} kip, not zero: the actuator would see a step"
+            )
     if plot is not None:
         from ..plots.records import plot_command
 

@@ -1,9 +1,45 @@
-"""`eft` commands of this step (being built)."""
+"""`eft report`: the campaign report, one self-contained HTML file (figures embedded)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
+
+from .common import FORCE, note, print_table
+
+
+def report(
+    store: Path = typer.Argument(
+        ..., help="Campaign file (HDF5), e.g. build/sdof-cart/campaign.h5."
+    ),
+    out: Path = typer.Option(..., "--out", "-o", help="HTML file to write."),
+    base: Path = typer.Option(
+        None, "--base", help="Directory the recorded input paths are relative to (default: here)."
+    ),
+    title: str = typer.Option(
+        None, "--title", help="Page title (default: from the campaign's directory)."
+    ),
+    force: bool = FORCE,
+) -> None:
+    """Write the campaign report: warnings first, then each Appendix 3 step."""
+    from ..fileio import check_output, write_text
+    from ..report import build_report
+
+    check_output(out, force)
+    rep = build_report(store, base=base, title=title)
+    write_text(out, rep.html, overwrite=force)
+    print_table(
+        f"{out}: {len(rep.sections)} sections",
+        [(s.step, s.status, s.figures) for s in rep.sections],
+        ("step", "status", "figures"),
+    )
+    from rich.markup import escape
+
+    for f in rep.findings:
+        note(escape(f"{f.level} ({f.step}): {f.message}"))
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add the top-level `report` command to the root app."""
+    app.command("report")(report)

@@ -9,7 +9,9 @@ from ..data import Trace
 from . import new_figure, save_figure
 
 
-def plot_command(trace: Trace, path: str | os.PathLike[str], title: str = "", overwrite: bool = False) -> Path:
+def plot_command(
+    trace: Trace, path: str | os.PathLike[str], title: str = "", overwrite: bool = False
+) -> Path:
     """Write a two-panel PNG: the command (kip) against time and its Fourier amplitude up to 20 Hz."""
     from ..commands import fourier_amplitude
 

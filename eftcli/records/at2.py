@@ -84,7 +84,9 @@ def _read_at2(path: Path, units: str | None = None, dt: float | None = None) -> 
             dims_line = i
             break
     if dims_line is None:
-        raise FormatError(f"{path}: AT2 header has no NPTS and DT (expected within the first 6 lines)")
+        raise FormatError(
+            f"{path}: AT2 header has no NPTS and DT (expected within the first 6 lines)"
+        )
     npts_s, dt_s = _header_dims(lines[dims_line])  # type: ignore[misc]
     npts = int(npts_s)
     file_dt = float(dt_s.replace("D", "E").replace("d", "e"))
@@ -101,15 +103,21 @@ def _read_at2(path: Path, units: str | None = None, dt: float | None = None) -> 
         if m:
             header_units = unit_from_header(m.group("u"))
             if header_units is None:
-                raise FormatError(f"{path}: unrecognised units in header: {m.group('u')!r}; pass --units")
+                raise FormatError(
+                    f"{path}: unrecognised units in header: {m.group('u')!r}; pass --units"
+                )
     if header_units and units and header_units != units:
-        raise OptionError(f"{path}: --units {units} disagrees with the header's units ({header_units})")
+        raise OptionError(
+            f"{path}: --units {units} disagrees with the header's units ({header_units})"
+        )
     unit = header_units or units
     if unit is None:
         raise FormatError(f"{path}: header does not state the units; pass --units")
     values = _parse_values(lines[dims_line + 1 :], dims_line + 2, path)
     if values.size != npts:
-        raise FormatError(f"{path}: header says NPTS={npts} but the file holds {values.size} values")
+        raise FormatError(
+            f"{path}: header says NPTS={npts} but the file holds {values.size} values"
+        )
     factor = acceleration_factor(unit)
     description = " | ".join(s.strip() for s in header if s.strip())
     prov = Provenance(str(path), sha256_file(path), description, (f"read AT2 ({unit} -> in/s^2)",))
@@ -134,8 +142,12 @@ def write_at2(path: str, trace: Trace, header: tuple[str, str], overwrite: bool 
     if trace.units != "in/s^2":
         raise OptionError(f"write_at2 needs a trace in in/s^2, got {trace.units}")
     g = trace.samples / G
-    out = [header[0], header[1], "ACCELERATION TIME HISTORY IN UNITS OF G",
-           f"NPTS= {trace.npts:6d}, DT= {trace.dt:.5f} SEC"]
+    out = [
+        header[0],
+        header[1],
+        "ACCELERATION TIME HISTORY IN UNITS OF G",
+        f"NPTS= {trace.npts:6d}, DT= {trace.dt:.5f} SEC",
+    ]
     for i in range(0, g.size, 5):
         out.append("".join(f"{v:15.7E}" for v in g[i : i + 5]))
     write_text(path, "\n".join(out) + "\n", overwrite)

@@ -68,7 +68,9 @@ def synthetic_record(
     acc = signal.sosfiltfilt(sos, acc)
     t = np.arange(n) * dt
     env = np.where(
-        t < rise, (t / rise) ** 2, np.where(t < rise + strong, 1.0, np.exp(-decay * (t - rise - strong)))
+        t < rise,
+        (t / rise) ** 2,
+        np.where(t < rise + strong, 1.0, np.exp(-decay * (t - rise - strong))),
     )
     acc = acc * env
     acc[0] = 0.0

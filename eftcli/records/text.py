@@ -52,7 +52,9 @@ def _read_text(path: Path, units: str | None = None, dt: float | None = None) ->
         ``dt`` given together with a time column.
     """
     if units is None:
-        raise OptionError(f"{path}: text records do not state their units; pass --units g|m/s2|cm/s2|in/s2|ft/s2")
+        raise OptionError(
+            f"{path}: text records do not state their units; pass --units g|m/s2|cm/s2|in/s2|ft/s2"
+        )
     factor = acceleration_factor(units)
     rows: list[list[float]] = []
     first_line = None
@@ -74,7 +76,9 @@ def _read_text(path: Path, units: str | None = None, dt: float | None = None) ->
         if ncol is None:
             ncol, first_line = len(vals), n
             if ncol not in (1, 2):
-                raise FormatError(f"{path}: line {n}: expected 1 column (acceleration) or 2 (time, acceleration), got {ncol}")
+                raise FormatError(
+                    f"{path}: line {n}: expected 1 column (acceleration) or 2 (time, acceleration), got {ncol}"
+                )
         elif len(vals) != ncol:
             raise FormatError(f"{path}: line {n}: expected {ncol} columns, got {len(vals)}")
         rows.append(vals)
@@ -94,7 +98,9 @@ def _read_text(path: Path, units: str | None = None, dt: float | None = None) ->
         d = np.diff(t)
         if np.any(d <= 0):
             k = int(np.argmax(d <= 0))
-            raise FormatError(f"{path}: time column not increasing at data row {k + 2} (line >= {first_line + k + 1})")
+            raise FormatError(
+                f"{path}: time column not increasing at data row {k + 2} (line >= {first_line + k + 1})"
+            )
         step = float((t[-1] - t[0]) / (t.size - 1))
         dev = np.abs(d - step)
         if np.any(dev > 1e-6 * step + 1e-12):

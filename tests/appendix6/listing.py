@@ -36,8 +36,11 @@ def routines_for_strict_build(listing: str) -> str:
     the unused ``int i;`` of lead() (the only -Wall complaint in these routines)."""
     lead = function_source(listing, "lead").replace("    int i;\n", "", 1)
     return "\n".join(
-        [function_source(listing, "lead_coefficients_transferfunction"), lead,
-         function_source(listing, "lookup")]
+        [
+            function_source(listing, "lead_coefficients_transferfunction"),
+            lead,
+            function_source(listing, "lookup"),
+        ]
     )
 
 
