@@ -1,0 +1,633 @@
+"""Structural properties: stiffness from a static loading test, damping and friction from a
+free vibration (Section 4.4, Figs. 4.10-4.11; Section 8.2-8.3, Table 8.1).
+
+Stiffness (Fig. 4.10)
+---------------------
+Least-squares line through the origin ``F = k x`` (the spring carries no force at rest,
+Eq. 3.38).  With ``bilinear=True`` the precompressed cart spring of Section 4.4,
+``F = k x`` for ``|x| <= d`` and ``sign(x) (k d + k_2 (|x| - d))`` beyond: for a given
+breakpoint ``d`` the model is linear in ``(k, k_2)``, so ``d`` is found by a bounded
+one-dimensional search of the residual sum of squares (a grid over the measured
+displacements, then refined), each evaluation solving the linear problem exactly.
+
+Damping and friction (Fig. 4.11)
+--------------------------------
+Eq. (3.38), ``m x'' + c x' + f_s(x) + F_f = F``, with the sticking Coulomb friction of
+Fig. 3.8, is integrated from the recorded initial state and compared with the measured
+displacement (or velocity); the viscous damping ``c``, the friction ``F_c`` (optionally
+the mass, as in Section 8.2) and the initial displacement and velocity are adjusted by
+nonlinear least squares (``scipy.optimize.least_squares``, trust-region reflective,
+``c, F_c >= 0``), started from the three best points of a grid of damping ratios and frictions (the
+objective has local minima where viscous and Coulomb decay trade off).
+Confidence intervals (95 %) come from the Jacobian at the solution:
+``cov = s^2 (J^T J)^-1`` with ``s^2`` the residual variance; those of the damping ratio
+``zeta = c / (2 sqrt(k m))`` and natural frequency by first-order propagation.  The
+residuals of a free vibration are correlated in time, so the intervals are indicative.
+With ``force`` the measured actuator force is the input ``F`` (Section 7.3.1; e.g. the
+table acceleration times the mass in Section 8.2); without it ``F = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..constants import G
+from ..data import Run
+from ..errors import ConvergenceError, OptionError
+
+# -- stiffness ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StiffnessResult:
+    """Least-squares stiffness from a static loading test.
+
+    Attributes
+    ----------
+    stiffness : float
+        (Initial) stiffness k, kip/in.
+    stiffness_2 : float or None
+        Stiffness beyond the precompression, kip/in (``None`` for the linear fit).
+    precompression : float or None
+        Breakpoint displacement d, in (``None`` for the linear fit).
+    r_squared : float
+        Coefficient of determination of the fit, -.
+    rms_error : float
+        RMS force residual, kip.
+    samples : int
+        Points used.
+    displacement, force : numpy.ndarray
+        The data, in and kip (for plots).
+    """
+
+    stiffness: float
+    stiffness_2: float | None
+    precompression: float | None
+    r_squared: float
+    rms_error: float
+    samples: int
+    displacement: np.ndarray = field(repr=False)
+    force: np.ndarray = field(repr=False)
+
+    @property
+    def model(self) -> str:
+        """``"bilinear"`` or ``"linear"``."""
+        return "linear" if self.stiffness_2 is None else "bilinear"
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Fitted restoring force at displacement ``x`` (in), kip."""
+        x = np.asarray(x, dtype=float)
+        if self.stiffness_2 is None or self.precompression is None:
+            return self.stiffness * x
+        return _bilinear(x, self.stiffness, self.stiffness_2, self.precompression)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready result (kip/in, in)."""
+        return {
+            "stiffness": self.stiffness,
+            "stiffness_2": self.stiffness_2,
+            "precompression": self.precompression,
+            "r_squared": self.r_squared,
+            "rms_error": self.rms_error,
+            "model": self.model,
+            "samples": self.samples,
+        }
+
+
+STIFFNESS_UNITS = {
+    "stiffness": "kip/in",
+    "stiffness_2": "kip/in",
+    "precompression": "in",
+    "r_squared": "-",
+    "rms_error": "kip",
+}
+
+
+def _bilinear(x: np.ndarray, k: float, k2: float, d: float) -> np.ndarray:
+    beyond = np.maximum(np.abs(x) - d, 0.0) * np.sign(x)
+    return k * (x - beyond) + k2 * beyond
+
+
+def _bilinear_given_d(x: np.ndarray, f: np.ndarray, d: float) -> tuple[float, float, float]:
+    beyond = np.maximum(np.abs(x) - d, 0.0) * np.sign(x)
+    a = np.column_stack([x - beyond, beyond])
+    coef, *_ = np.linalg.lstsq(a, f, rcond=None)
+    r = f - a @ coef
+    return float(coef[0]), float(coef[1]), float(r @ r)
+
+
+def identify_stiffness(
+    displacement: np.ndarray, force: np.ndarray, *, bilinear: bool = False, source: str = "data"
+) -> StiffnessResult:
+    """Fit the static force-displacement relation (Fig. 4.10).
+
+    Parameters
+    ----------
+    displacement : numpy.ndarray
+        Measured displacement, in.
+    force : numpy.ndarray
+        Measured force, kip.
+    bilinear : bool
+        Fit initial stiffness, reduced stiffness and the precompression (Section 4.4).
+    source : str
+        Name for error messages.
+
+    Raises
+    ------
+    OptionError
+        For too few points, non-finite values or no displacement beyond the breakpoint.
+    """
+    x = np.asarray(displacement, dtype=float)
+    f = np.asarray(force, dtype=float)
+    if x.shape != f.shape or x.ndim != 1:
+        raise OptionError(f"{source}: displacement and force must be 1-D of equal length")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(f))):
+        raise OptionError(f"{source}: displacement and force must be finite")
+    need = 6 if bilinear else 3
+    if x.size < need:
+        raise OptionError(f"{source}: {x.size} points; the fit needs at least {need}")
+    if not np.any(x != 0):
+        raise OptionError(f"{source}: all displacements are zero")
+    ss_tot = float(np.sum((f - f.mean()) ** 2))
+    if not bilinear:
+        k = float(x @ f / (x @ x))
+        r = f - k * x
+        ssr = float(r @ r)
+        k2 = d = None
+    else:
+        from scipy.optimize import minimize_scalar
+
+        ax = np.sort(np.unique(np.abs(x)))
+        if ax.size < 6:
+            raise OptionError(f"{source}: too few distinct displacements for a bilinear fit")
+        grid = ax[1:-2]  # at least two points beyond every candidate breakpoint
+        sse = np.array([_bilinear_given_d(x, f, dd)[2] for dd in grid])
+        i = int(np.argmin(sse))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        if hi > lo:
+            sol = minimize_scalar(
+                lambda dd: _bilinear_given_d(x, f, dd)[2],
+                bounds=(lo, hi),
+                method="bounded",
+                options={"xatol": 1e-6 * ax[-1]},
+            )
+            d = float(sol.x) if sol.fun <= sse[i] else float(grid[i])
+        else:
+            d = float(grid[i])
+        k, k2, ssr = _bilinear_given_d(x, f, d)
+    return StiffnessResult(
+        stiffness=k,
+        stiffness_2=k2,
+        precompression=d,
+        r_squared=1.0 - ssr / ss_tot if ss_tot > 0 else 1.0,
+        rms_error=math.sqrt(ssr / x.size),
+        samples=int(x.size),
+        displacement=x,
+        force=f,
+    )
+
+
+# -- damping and friction ---------------------------------------------------------------
+
+_SPRING_CODES = {"linear": 0, "precompressed": 1, "hysteretic": 2}
+
+
+def _spring_params(spring: Any) -> tuple[int, float, float, float]:
+    """``(code, k, k2, breakpoint)`` from a :class:`eftcli.response.SpringModel` or a stiffness."""
+    if isinstance(spring, int | float):
+        k = float(spring)
+        return 0, k, k, math.inf
+    kind = spring.kind
+    if kind not in _SPRING_CODES:
+        raise OptionError(f"unknown spring model {kind!r}")
+    bp = spring.breakpoint if math.isfinite(spring.breakpoint) else 1e300
+    return _SPRING_CODES[kind], float(spring.stiffness), float(spring.stiffness_2), float(bp)
+
+
+def simulate_sdof(
+    *,
+    mass: float,
+    damping: float,
+    friction: float,
+    spring: Any,
+    force: np.ndarray,
+    dt: float,
+    initial_displacement: float = 0.0,
+    initial_velocity: float = 0.0,
+    substeps: int = 10,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Displacement (in) and velocity (in/s) of Eq. (3.38) with sticking friction.
+
+    Parameters
+    ----------
+    mass : float
+        kip*s^2/in.
+    damping : float
+        Viscous damping c, kip*s/in.
+    friction : float
+        Coulomb friction F_c, kip.
+    spring : SpringModel or float
+        :func:`eftcli.response.spring_force` model, or a linear stiffness in kip/in.
+    force : numpy.ndarray
+        Input force F at the samples, kip (zeros for a free vibration).
+    dt : float
+        Sample interval, s.
+    initial_displacement, initial_velocity : float
+        in, in/s.
+    substeps : int
+        Integration steps per sample.
+    """
+    from ._kernel import sdof_response
+
+    code, k, k2, bp = _spring_params(spring)
+    p = np.ascontiguousarray(force, dtype=float)
+    xs = np.empty(p.size)
+    vs = np.empty(p.size)
+    sdof_response(
+        float(mass),
+        float(damping),
+        float(friction),
+        code,
+        k,
+        k2,
+        bp,
+        float(initial_displacement),
+        float(initial_velocity),
+        p,
+        float(dt),
+        int(substeps),
+        xs,
+        vs,
+    )
+    return xs, vs
+
+
+@dataclass(frozen=True)
+class DampingResult:
+    """Viscous damping, Coulomb friction (and mass) from a free vibration (Section 4.4).
+
+    Attributes
+    ----------
+    damping_ratio : float
+        zeta = c / (2 sqrt(k m)), -.
+    damping_coefficient : float
+        c, kip*s/in.
+    friction : float
+        F_c, kip.
+    mass : float
+        m, kip*s^2/in (fitted when ``fit_mass``).
+    stiffness : float
+        Initial stiffness k used, kip/in.
+    natural_frequency_hz : float
+        sqrt(k/m) / (2 pi), Hz.
+    initial_displacement, initial_velocity : float
+        Fitted initial state, in and in/s.
+    rms_error : float
+        RMS residual in the units of the compared response (in or in/s).
+    confidence_95 : dict
+        ``{quantity: [low, high]}`` 95 % intervals from the Jacobian.
+    response : str
+        ``"displacement"`` or ``"velocity"``.
+    fit_mass : bool
+        Whether the mass was fitted.
+    force_input : str or None
+        Channel used as input force, or ``None`` (free vibration).
+    spring : str
+        Spring model.
+    evaluations : int
+        Model evaluations of the final fit.
+    fit_duration : float
+        Length of the fitted part of the record, s (up to the end of the motion,
+        :func:`motion_end`).
+    time, measured, fitted : numpy.ndarray
+        s and response units (for the plot).
+    """
+
+    damping_ratio: float
+    damping_coefficient: float
+    friction: float
+    mass: float
+    stiffness: float
+    natural_frequency_hz: float
+    initial_displacement: float
+    initial_velocity: float
+    rms_error: float
+    confidence_95: dict[str, list[float]]
+    response: str
+    fit_mass: bool
+    force_input: str | None
+    spring: str
+    evaluations: int
+    fit_duration: float
+    time: np.ndarray = field(repr=False)
+    measured: np.ndarray = field(repr=False)
+    fitted: np.ndarray = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready result (kip, in, s)."""
+        return {
+            "damping_ratio": self.damping_ratio,
+            "damping_coefficient": self.damping_coefficient,
+            "friction": self.friction,
+            "mass": self.mass,
+            "weight": self.mass * G,
+            "stiffness": self.stiffness,
+            "natural_frequency_hz": self.natural_frequency_hz,
+            "initial_displacement": self.initial_displacement,
+            "initial_velocity": self.initial_velocity,
+            "rms_error": self.rms_error,
+            "confidence_95": self.confidence_95,
+            "response": self.response,
+            "fit_mass": self.fit_mass,
+            "force_input": self.force_input,
+            "spring": self.spring,
+            "samples": int(self.time.size),
+            "evaluations": self.evaluations,
+            "fit_duration": self.fit_duration,
+        }
+
+
+DAMPING_UNITS = {
+    "damping_ratio": "-",
+    "damping_coefficient": "kip*s/in",
+    "friction": "kip",
+    "mass": "kip*s^2/in",
+    "weight": "kip",
+    "stiffness": "kip/in",
+    "natural_frequency_hz": "Hz",
+    "initial_displacement": "in",
+    "initial_velocity": "in/s",
+    "fit_duration": "s",
+}
+
+
+def _crossing_period(y: np.ndarray, dt: float) -> float | None:
+    """Median interval between upward zero crossings while the response is large, s.
+
+    Only the part before the response last exceeds 20 % of its peak is used, so that noise
+    around the final rest position adds no spurious crossings; ``None`` with fewer than 3.
+    """
+    big = np.flatnonzero(np.abs(y) > 0.2 * float(np.max(np.abs(y))))
+    u = y[: int(big[-1]) + 1] if big.size else y
+    k = np.flatnonzero((u[:-1] < 0) & (u[1:] >= 0))
+    if k.size < 3:
+        return None
+    t = (k + u[k] / (u[k] - u[k + 1])) * dt
+    return float(np.median(np.diff(t)))
+
+
+def motion_end(y: np.ndarray, dt: float, period: float) -> int:
+    """Index just past the end of the motion of a free vibration (one period of margin).
+
+    The noise level is estimated from the fourth difference of the samples (which removes
+    a slow vibration but keeps white noise: ``sigma = MAD-std(D^4 y) / sqrt(70)``); the
+    motion has ended where the range of the response (smoothed by a running mean over a
+    sixth of a period) over every later window of one ``period`` (s) stays below
+    ``8 sigma / sqrt(samples averaged)`` and 0.1 % of the largest value.  Once stuck,
+    the response carries only the final rest position, which jumps between friction values
+    (one half cycle more or less), so the fit stops there.
+    """
+    n = y.size
+    w = max(int(round(period / dt)), 2)
+    if n < 2 * w + 5:
+        return n
+    d4 = np.diff(y, 4)
+    sigma = 1.4826 * float(np.median(np.abs(d4 - np.median(d4)))) / math.sqrt(70.0)
+    ms = max(1, w // 6)  # running mean over a sixth of a period: noise / sqrt(ms)
+    smooth = np.convolve(y, np.ones(ms) / ms, mode="valid")
+    threshold = max(8.0 * sigma / math.sqrt(ms), 1e-3 * float(np.max(np.abs(y))))
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    win = sliding_window_view(smooth, w)
+    moving = np.flatnonzero(np.ptp(win, axis=1) > threshold)
+    if moving.size == 0:
+        return n
+    return int(min(n, moving[-1] + 2 * w))
+
+
+def identify_damping(
+    run: Run,
+    *,
+    mass: float,
+    spring: Any,
+    response: str = "displacement",
+    velocity: str = "velocity",
+    displacement: str = "displacement",
+    force: str | None = None,
+    fit_mass: bool = False,
+    substeps: int = 10,
+) -> DampingResult:
+    """Fit viscous damping and Coulomb friction (and the mass) to a free vibration.
+
+    Parameters
+    ----------
+    run : Run
+        Free-vibration record from release (Fig. 4.11) with the ``response`` channel.
+    mass : float
+        Structural mass m, kip*s^2/in (the start value when ``fit_mass``).
+    spring : SpringModel or float
+        Spring model (:func:`eftcli.response.spring_force`) or a linear stiffness, kip/in.
+    response : {"displacement", "velocity"}
+        Which response to compare (Section 8.2 used velocity, Section 8.3 displacement).
+    velocity, displacement : str
+        Channel names of the two responses, in/s and in.
+    force : str, optional
+        Channel of a measured input force, kip (Section 7.3.1); default free vibration.
+    fit_mass : bool
+        Fit the mass as well (Section 8.2).
+    substeps : int
+        Integration steps per sample.
+
+    Returns
+    -------
+    DampingResult
+
+    Raises
+    ------
+    OptionError
+        For a bad option or a missing channel.
+    ConvergenceError
+        When the least-squares fit fails.
+    """
+    from scipy.optimize import least_squares
+
+    if response not in ("displacement", "velocity"):
+        raise OptionError(f"--response {response!r}: must be 'displacement' or 'velocity'")
+    if not (mass > 0 and math.isfinite(mass)):
+        raise OptionError(f"mass {mass!r}: must be positive (kip*s^2/in)")
+    if substeps < 1:
+        raise OptionError(f"--substeps {substeps}: must be at least 1")
+    code, k, _, _ = _spring_params(spring)
+    if not (k > 0 and math.isfinite(k)):
+        raise OptionError(f"--stiffness {k!r}: must be positive (kip/in)")
+    src = run.provenance.source
+    channel = displacement if response == "displacement" else velocity
+    y = np.asarray(run.trace(channel).samples, dtype=float)
+    p = np.zeros(run.npts) if force is None else np.asarray(run.trace(force).samples, dtype=float)
+    dt = run.dt
+    n_all = y.size
+    if n_all < 20:
+        raise OptionError(f"{src}: {n_all} samples; a free-vibration fit needs at least 20")
+    scale_y = float(np.max(np.abs(y)))
+    if scale_y == 0:
+        raise OptionError(f"{src}: the {channel} channel is zero throughout")
+
+    # Initial state from the data: measured displacement (and velocity) at the first sample.
+    if displacement in run.channels:
+        d = np.asarray(run.channels[displacement], dtype=float)
+        x0 = float(np.mean(d[:3]) if response == "displacement" else d[0])
+    else:
+        x0 = 0.0
+    if velocity in run.channels:
+        v0 = float(run.channels[velocity][0])
+    elif displacement in run.channels:
+        v0 = float((run.channels[displacement][2] - run.channels[displacement][0]) / (2 * dt))
+    else:
+        v0 = 0.0
+    # Fit up to the end of the motion (free vibration only: a forced run moves throughout).
+    period = 2.0 * math.pi / math.sqrt(k / mass)
+    n = motion_end(y, dt, period) if force is None else n_all
+    n = max(n, min(n_all, 20))
+    y = y[:n]
+    p = p[:n]
+    crit = 2.0 * math.sqrt(k * mass)
+    amp = max(abs(x0), scale_y if response == "displacement" else scale_y / math.sqrt(k / mass))
+
+    def simulate(theta: np.ndarray) -> np.ndarray:
+        c, fc, xi, vi = theta[:4]
+        m = theta[4] * mass if fit_mass else mass
+        xs, vs = simulate_sdof(
+            mass=m,
+            damping=c * crit,
+            friction=fc * k * amp,
+            spring=spring,
+            force=p,
+            dt=dt,
+            initial_displacement=xi * amp,
+            initial_velocity=vi * amp * math.sqrt(k / mass),
+            substeps=substeps,
+        )
+        return xs if response == "displacement" else vs
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        return (simulate(theta) - y) / scale_y
+
+    # Parameters: zeta (vs the given mass), F_c / (k amp), x0 / amp, v0 / (amp omega) [, m / m0].
+    v_scale = amp * math.sqrt(k / mass)
+    start = [x0 / amp, v0 / v_scale]
+    m_start = 1.0
+    if fit_mass:
+        measured_period = _crossing_period(y, dt)
+        if measured_period is not None:  # start the mass from the measured period
+            m_start = float(np.clip(k * (measured_period / (2.0 * math.pi)) ** 2 / mass, 0.25, 4.0))
+    lb = [0.0, 0.0, -np.inf, -np.inf, *([0.2] if fit_mass else [])]
+    ub = [np.inf, np.inf, np.inf, np.inf, *([5.0] if fit_mass else [])]
+    # Grid of damping ratios x frictions (F_c / (k amp)); the objective has local minima
+    # (viscous and Coulomb decay trade off), so the best few grid points each start a fit.
+    grid = []
+    for z in np.geomspace(0.001, 0.3, 12):
+        for fr in (0.0, *np.geomspace(5e-4, 0.05, 8)):
+            th = np.array([z * math.sqrt(m_start), fr, *start, *([m_start] if fit_mass else [])])
+            grid.append((float(np.sum(residual(th) ** 2)), th))
+    grid.sort(key=lambda item: item[0])
+    sol = None
+    for _, th0 in grid[:3]:
+        try:
+            trial = least_squares(
+                residual,
+                np.clip(th0, lb, ub),
+                bounds=(lb, ub),
+                x_scale="jac",
+                diff_step=1e-4,
+                max_nfev=300,
+            )
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise ConvergenceError(f"{src}: damping fit failed ({exc})") from None
+        if trial.status > 0 and (sol is None or trial.cost < sol.cost):
+            sol = trial
+    if sol is None:
+        raise ConvergenceError(f"{src}: damping fit did not converge from any start")
+    th = sol.x
+    m = th[4] * mass if fit_mass else mass
+    c = th[0] * crit
+    fc = th[1] * k * amp
+    zeta = c / (2.0 * math.sqrt(k * m))
+    fn = math.sqrt(k / m) / (2.0 * math.pi)
+    fitted = simulate(th)
+    rms = float(np.sqrt(np.mean((fitted - y) ** 2)))
+
+    # Covariance of the scaled parameters from the Jacobian (Gauss-Newton approximation).
+    jac = sol.jac
+    dof = max(n - th.size, 1)
+    s2 = 2.0 * sol.cost / dof
+    try:
+        cov = s2 * np.linalg.pinv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        cov = np.full((th.size, th.size), np.nan)
+
+    def interval(value: float, grad: np.ndarray) -> list[float]:
+        var = float(grad @ cov @ grad)
+        half = 1.96 * math.sqrt(var) if var >= 0 and math.isfinite(var) else math.nan
+        return [value - half, value + half]
+
+    gz = np.zeros(th.size)
+    gc = np.zeros(th.size)
+    gf = np.zeros(th.size)
+    gc[0] = crit
+    gf[1] = k * amp
+    # zeta = th0 crit / (2 sqrt(k m0 th4)) = th0 / sqrt(th4)
+    if fit_mass:
+        gz[0] = 1.0 / math.sqrt(th[4])
+        gz[4] = -0.5 * th[0] * th[4] ** -1.5
+    else:
+        gz[0] = 1.0
+    ci = {
+        "damping_ratio": interval(zeta, gz),
+        "damping_coefficient": interval(c, gc),
+        "friction": interval(fc, gf),
+    }
+    if fit_mass:
+        gm = np.zeros(th.size)
+        gm[4] = mass
+        gw = np.zeros(th.size)
+        gw[4] = -0.5 * fn / th[4]
+        ci["mass"] = interval(m, gm)
+        ci["natural_frequency_hz"] = interval(fn, gw)
+    ci = {key: [float(a) if math.isfinite(a) else None for a in v] for key, v in ci.items()}
+    kind = next(name for name, cd in _SPRING_CODES.items() if cd == code)
+    return DampingResult(
+        damping_ratio=zeta,
+        damping_coefficient=c,
+        friction=fc,
+        mass=m,
+        stiffness=k,
+        natural_frequency_hz=fn,
+        initial_displacement=float(th[2] * amp),
+        initial_velocity=float(th[3] * v_scale),
+        rms_error=rms,
+        confidence_95=ci,
+        response=response,
+        fit_mass=fit_mass,
+        force_input=force,
+        spring=kind,
+        evaluations=int(sol.nfev),
+        fit_duration=float((n - 1) * dt),
+        time=run.times()[:n],
+        measured=y,
+        fitted=fitted,
+    )
+
+
+__all__ = [
+    "DAMPING_UNITS",
+    "STIFFNESS_UNITS",
+    "DampingResult",
+    "StiffnessResult",
+    "identify_damping",
+    "identify_stiffness",
+    "simulate_sdof",
+]

@@ -1,0 +1,242 @@
+"""Stiffness (Fig. 4.10) and damping/friction (Fig. 4.11, Eq. 3.38) against known truths."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eftcli.constants import G
+from eftcli.data import Run
+from eftcli.errors import OptionError
+from eftcli.identify.structure import (
+    identify_damping,
+    identify_stiffness,
+    motion_end,
+    simulate_sdof,
+)
+
+SYSTEM = Path(__file__).resolve().parents[1] / "pipelines" / "sdof-cart" / "system.toml"
+# The cart of Section 4.4 / Table 4.1
+M = 15.5 / G
+K = 3.96
+C = 0.024
+FC = 0.006
+ZETA = C / (2 * math.sqrt(K * M))
+
+try:
+    from eftcli.simulate import synth
+except ImportError:
+    synth = None
+
+
+def analytic_free_vibration(m, c, fc, k, x0, dt, n):
+    """Exact free vibration from rest with viscous damping and Coulomb friction (linear spring):
+    each half cycle is a damped oscillation about the shifted equilibrium -s F_c / k, ending at
+    rest after pi/omega_d; it sticks when |k x| <= F_c there."""
+    wn = math.sqrt(k / m)
+    z = c / (2 * math.sqrt(k * m))
+    wd = wn * math.sqrt(1 - z * z)
+    half = math.pi / wd
+    t = np.arange(n) * dt
+    x = np.empty(n)
+    v = np.empty(n)
+    start, xs = 0.0, x0
+    segments = []
+    while start <= t[-1]:
+        if abs(k * xs) <= fc:
+            segments.append((start, math.inf, xs, None))
+            break
+        xe = math.copysign(fc / k, xs)  # motion towards the origin: friction pushes back
+        segments.append((start, start + half, xs, xe))
+        xs = xe - (xs - xe) * math.exp(-z * wn * half)
+        start += half
+    for i, ti in enumerate(t):
+        for a, b, xa, xe in segments:
+            if a <= ti < b:
+                if xe is None:
+                    x[i], v[i] = xa, 0.0
+                else:
+                    tau, amp, e = ti - a, xa - xe, math.exp(-z * wn * (ti - a))
+                    x[i] = xe + amp * e * (math.cos(wd * tau) + z * wn / wd * math.sin(wd * tau))
+                    v[i] = -amp * e * (wn**2 / wd) * math.sin(wd * tau)
+                break
+    return x, v
+
+
+@pytest.fixture(scope="module")
+def free_run():
+    dt, n = 1 / 200, 4001
+    x, v = analytic_free_vibration(M, C, FC, K, 0.5, dt, n)
+    return x, v, dt
+
+
+def test_integrator_matches_the_exact_solution(free_run):
+    x, v, dt = free_run
+    xs, vs = simulate_sdof(
+        mass=M,
+        damping=C,
+        friction=FC,
+        spring=K,
+        force=np.zeros(x.size),
+        dt=dt,
+        initial_displacement=0.5,
+    )
+    assert np.max(np.abs(xs - x)) < 5e-5
+    assert np.max(np.abs(vs - v)) < 5e-4
+    assert xs[-1] == pytest.approx(x[-1], abs=5e-5)  # same final rest position (sticking)
+
+
+def test_integrator_spring_models_match_response_spring_force():
+    response = pytest.importorskip("eftcli.response")
+    from eftcli.identify._kernel import spring
+
+    path = np.concatenate(
+        [np.linspace(0, 2.0, 50), np.linspace(2.0, -1.5, 80), np.linspace(-1.5, 1, 40)]
+    )
+    for kind, code in (("precompressed", 1), ("hysteretic", 2)):
+        model = response.SpringModel(kind, 3.96, 2.0, 1.0)
+        ref = model.series(path)
+        xc, fcm, out = 0.0, 0.0, []
+        for xi in path:
+            fcm = spring(float(xi), code, 3.96, 2.0, 1.0, xc, fcm)
+            xc = float(xi)
+            out.append(fcm)
+        np.testing.assert_allclose(out, ref, atol=1e-12)
+
+
+@pytest.mark.parametrize("response", ["displacement", "velocity"])
+def test_damping_and_friction_from_exact_free_vibration_with_noise(free_run, response):
+    x, v, dt = free_run
+    rng = np.random.default_rng(11)
+    run = Run(
+        {
+            "displacement": x + 0.002 * rng.standard_normal(x.size),
+            "velocity": v + 0.02 * rng.standard_normal(x.size),
+        },
+        dt,
+        {},
+    )
+    r = identify_damping(run, mass=M, spring=K, response=response)
+    assert r.damping_ratio == pytest.approx(ZETA, rel=0.10)
+    assert r.friction == pytest.approx(FC, rel=0.25)
+    assert r.damping_coefficient == pytest.approx(C, rel=0.10)
+    lo, hi = r.confidence_95["damping_ratio"]
+    assert lo < r.damping_ratio < hi
+    assert r.fit_duration < 12.0  # the stuck tail (after ~9.5 s) is not fitted
+    d = r.to_dict()
+    for key in (
+        "damping_ratio",
+        "damping_coefficient",
+        "friction",
+        "mass",
+        "natural_frequency_hz",
+        "rms_error",
+        "confidence_95",
+    ):
+        assert key in d
+
+
+def test_fit_mass_from_a_wrong_start(free_run):
+    x, v, dt = free_run
+    rng = np.random.default_rng(2)
+    run = Run({"displacement": x + 0.001 * rng.standard_normal(x.size)}, dt, {})
+    r = identify_damping(run, mass=1.08 * M, spring=K, fit_mass=True)
+    assert r.mass == pytest.approx(M, rel=0.01)
+    assert r.damping_ratio == pytest.approx(ZETA, rel=0.10)
+    assert r.friction == pytest.approx(FC, rel=0.25)
+    assert "mass" in r.confidence_95
+
+
+@pytest.mark.skipif(synth is None, reason="eftcli.simulate.synth not available")
+@pytest.mark.parametrize("offset", [0.5, 1.5])  # 1.5 in: beyond the 1-in precompression
+def test_damping_from_simulator_free_vibration_with_noise(offset):
+    from eftcli.config import load_system
+    from eftcli.response import spring_force
+
+    cfg = load_system(SYSTEM)
+    s = synth.free_vibration(cfg, offset=offset, noise=0.005, seed=4)
+    r = identify_damping(s.run, mass=cfg.require("structure.mass"), spring=spring_force(cfg))
+    assert r.damping_ratio == pytest.approx(s.truth["damping_ratio"], rel=0.10)
+    assert r.friction == pytest.approx(s.truth["friction"], rel=0.25)
+
+
+def test_measured_force_input_against_the_response_module():
+    response = pytest.importorskip("eftcli.response")
+    from eftcli.config import from_dict
+    from eftcli.data import Trace
+
+    cfg = from_dict({"structure": {"weight": 15.5, "stiffness": K, "damping": C, "friction": FC}})
+    dt = 1 / 200
+    t = np.arange(1601) * dt
+    f = np.where(t < 3.0, 0.8 * np.sin(2 * np.pi * 1.2 * t), 0.0)  # kip
+    exp = response.expected_response(cfg, Trace(f, dt, "kip", name="force"), substeps=10)
+    rng = np.random.default_rng(8)
+    run = Run(
+        {"displacement": exp.displacement + 0.001 * rng.standard_normal(t.size), "force": f}, dt, {}
+    )
+    r = identify_damping(run, mass=M, spring=K, force="force")
+    assert r.force_input == "force"
+    assert r.damping_ratio == pytest.approx(ZETA, rel=0.10)
+    assert r.friction == pytest.approx(FC, rel=0.25)
+
+
+def test_motion_end_finds_the_stop(free_run):
+    x, _, dt = free_run
+    stop = np.flatnonzero(np.abs(np.diff(x)) > 0)[-1] * dt
+    period = 2 * math.pi / math.sqrt(K / M)
+    noisy = x + 0.001 * np.random.default_rng(0).standard_normal(x.size)
+    end = motion_end(noisy, dt, period) * dt
+    assert stop - period < end < stop + 2.5 * period
+
+
+def test_linear_stiffness_with_noise():
+    rng = np.random.default_rng(1)
+    x = np.linspace(0, 0.25, 26)  # Fig. 8.7: one direction, 1/4 in
+    f = 8.65 * x + 0.01 * rng.standard_normal(x.size)
+    r = identify_stiffness(x, f)
+    assert r.stiffness == pytest.approx(8.65, rel=0.01)
+    assert r.stiffness_2 is None and r.precompression is None
+    assert 0.99 < r.r_squared <= 1.0
+    assert r.to_dict()["model"] == "linear"
+
+
+def test_bilinear_stiffness_of_the_cart():
+    rng = np.random.default_rng(3)
+    x = np.linspace(-3, 3, 61)
+    f = np.where(np.abs(x) <= 1.0, 3.96 * x, np.sign(x) * (3.96 + 2.0 * (np.abs(x) - 1.0)))
+    r = identify_stiffness(x, f + 0.02 * rng.standard_normal(x.size), bilinear=True)
+    assert r.stiffness == pytest.approx(3.96, rel=0.02)
+    assert r.stiffness_2 == pytest.approx(2.0, rel=0.03)
+    assert r.precompression == pytest.approx(1.0, rel=0.05)
+    assert r.r_squared > 0.999
+
+
+@pytest.mark.skipif(synth is None, reason="eftcli.simulate.synth not available")
+def test_bilinear_stiffness_from_simulator_static_test():
+    from eftcli.config import load_system
+
+    s = synth.static_load(load_system(SYSTEM), noise=0.005, seed=2)
+    r = identify_stiffness(s.run.channels["displacement"], s.run.channels["force"], bilinear=True)
+    assert r.stiffness == pytest.approx(s.truth["stiffness"], rel=0.02)
+    assert r.stiffness_2 == pytest.approx(s.truth["stiffness_2"], rel=0.03)
+    assert r.precompression == pytest.approx(s.truth["precompression"], rel=0.05)
+
+
+def test_bad_structure_inputs(free_run):
+    x, _, dt = free_run
+    run = Run({"displacement": x}, dt, {})
+    with pytest.raises(OptionError, match="--response"):
+        identify_damping(run, mass=M, spring=K, response="acceleration")
+    with pytest.raises(OptionError, match="no channel 'velocity'"):
+        identify_damping(run, mass=M, spring=K, response="velocity")
+    with pytest.raises(OptionError, match="mass"):
+        identify_damping(run, mass=0.0, spring=K)
+    with pytest.raises(OptionError, match="at least 3"):
+        identify_stiffness(np.array([1.0, 2.0]), np.array([1.0, 2.0]))
+    with pytest.raises(OptionError, match="finite"):
+        identify_stiffness(np.array([1.0, np.nan, 2.0]), np.array([1.0, 2.0, 3.0]))
+    with pytest.raises(OptionError, match="all displacements are zero"):
+        identify_stiffness(np.zeros(5), np.ones(5))

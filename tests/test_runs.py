@@ -1,0 +1,199 @@
+"""Lab-run reader: CSV and HDF5 runs, checks of the time base, NaNs, scaling, provenance."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from eftcli.errors import FormatError, InputFileError, OptionError
+from eftcli.runs import parse_scale, read_run, read_table
+
+
+def _write_csv(path, header, rows):
+    lines = [",".join(header)] + [",".join(str(v) for v in r) for r in rows]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def _uniform(path, n=40, dt=0.005, t0=0.0):
+    t = t0 + np.arange(n) * dt
+    rows = [(f"{ti:.6f}", f"{np.sin(ti):.6f}", f"{2.0 * np.cos(ti):.6f}") for ti in t]
+    return _write_csv(path, ["time", "displacement", "spool [V]"], rows)
+
+
+def test_csv_run_channels_rate_units_and_provenance(tmp_path):
+    p = _uniform(tmp_path / "run.csv", t0=1.5)
+    run = read_run(p)
+    assert set(run.channels) == {"displacement", "spool"}
+    assert run.dt == pytest.approx(0.005, rel=1e-9)
+    assert run.rate == pytest.approx(200.0)
+    assert run.t0 == pytest.approx(1.5)
+    assert run.npts == 40
+    assert run.units["displacement"] == "in"  # default by channel name
+    assert run.units["spool"] == "V"  # unit from the header
+    assert run.provenance.sha256 == hashlib.sha256(p.read_bytes()).hexdigest()
+    assert run.provenance.source == str(p)
+    np.testing.assert_allclose(
+        run.channels["displacement"], np.sin(1.5 + np.arange(40) * 0.005), atol=1e-6
+    )
+
+
+def test_scale_converts_volts_and_is_recorded(tmp_path):
+    p = _uniform(tmp_path / "run.csv")
+    raw = read_run(p)
+    run = read_run(p, scale=parse_scale(["spool=0.1"]))
+    np.testing.assert_allclose(run.channels["spool"], 0.1 * raw.channels["spool"])
+    assert run.units["spool"] == "fraction"
+    assert "spool scaled by 0.1" in run.provenance.history
+    with pytest.raises(OptionError, match="no column 'valve'"):
+        read_run(p, scale={"valve": 2.0})
+
+
+@pytest.mark.parametrize("item", ["spool", "=2", "spool=abc", "spool=0", "spool=inf"])
+def test_parse_scale_rejects_bad_items(item):
+    with pytest.raises(OptionError, match="--scale"):
+        parse_scale([item])
+
+
+def test_parse_scale_rejects_repeated_column():
+    with pytest.raises(OptionError, match="twice"):
+        parse_scale(["a=1", "a=2"])
+
+
+def test_missing_time_column_names_the_option(tmp_path):
+    p = _write_csv(tmp_path / "r.csv", ["t", "x"], [(i * 0.01, i) for i in range(30)])
+    with pytest.raises(FormatError, match="no time column 'time'"):
+        read_run(p)
+    assert read_run(p, time="t").dt == pytest.approx(0.01)
+
+
+def test_duplicated_time_names_the_line(tmp_path):
+    rows = [(i * 0.01, i) for i in range(30)]
+    rows[10] = (rows[9][0], 10)
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match=r"line 12: duplicated time"):
+        read_run(p)
+
+
+def test_decreasing_time(tmp_path):
+    rows = [(i * 0.01, i) for i in range(30)]
+    rows[5] = (0.001, 5)
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match="decreasing time"):
+        read_run(p)
+
+
+def test_gap_in_time(tmp_path):
+    rows = [(i * 0.01 + (0.05 if i >= 20 else 0.0), i) for i in range(40)]
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match=r"line 22: gap of 0.06 s"):
+        read_run(p)
+
+
+def test_irregular_sampling(tmp_path):
+    rows = [(i * 0.01 + (0.003 if i % 2 else 0.0), i) for i in range(40)]
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match="irregular sampling"):
+        read_run(p)
+
+
+def test_nan_is_an_error_and_drop_nan_trims_only_the_ends(tmp_path):
+    rows = [[f"{i * 0.01:.2f}", str(i)] for i in range(40)]
+    rows[0][1] = "nan"
+    rows[39][1] = ""
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match=r"line 2, column 'x': missing value"):
+        read_run(p)
+    run = read_run(p, drop_nan=True)
+    assert run.npts == 38
+    assert run.t0 == pytest.approx(0.01)
+    assert any("dropped 2" in h for h in run.provenance.history)
+    rows[20][1] = "NaN"
+    p2 = _write_csv(tmp_path / "r2.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match=r"line 22, column 'x': missing value.*start and end"):
+        read_run(p2, drop_nan=True)
+
+
+def test_too_short_run(tmp_path):
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], [(i * 0.01, i) for i in range(5)])
+    with pytest.raises(FormatError, match="too short: 5 samples"):
+        read_run(p)
+
+
+def test_non_numeric_cell_and_ragged_row(tmp_path):
+    rows = [(i * 0.01, i) for i in range(30)]
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    text = p.read_text().splitlines()
+    text[7] = "0.06,abc"
+    p.write_text("\n".join(text) + "\n")
+    with pytest.raises(FormatError, match=r"line 8, column 'x': 'abc' is not a number"):
+        read_run(p)
+    text[7] = "0.06,1,2"
+    p.write_text("\n".join(text) + "\n")
+    with pytest.raises(FormatError, match="line 8: 3 values, header has 2"):
+        read_run(p)
+
+
+def test_header_required_and_file_must_exist(tmp_path):
+    p = _write_csv(tmp_path / "r.csv", ["0.0", "1.0"], [(i * 0.01, i) for i in range(30)])
+    with pytest.raises(FormatError, match="expected a header row"):
+        read_run(p)
+    with pytest.raises(InputFileError, match="no such file"):
+        read_run(tmp_path / "missing.csv")
+    empty = tmp_path / "empty.csv"
+    empty.write_text("# only a comment\n")
+    with pytest.raises(FormatError, match="empty file"):
+        read_run(empty)
+
+
+def test_required_channel_missing(tmp_path):
+    p = _uniform(tmp_path / "run.csv")
+    with pytest.raises(OptionError, match="no channel 'velocity'"):
+        read_run(p, require=["velocity"])
+
+
+def test_hdf5_run_with_time_dataset_and_with_rate_attribute(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    n = 50
+    t = 2.0 + np.arange(n) * 0.001
+    p = tmp_path / "run.h5"
+    with h5py.File(p, "w") as fh:
+        fh["time"] = t
+        fh["spool"] = np.linspace(0, 0.5, n)
+        fh["spool"].attrs["units"] = "fraction"
+        fh["valve_command"] = np.linspace(0, 5, n)
+    run = read_run(p)
+    assert run.dt == pytest.approx(0.001)
+    assert run.t0 == pytest.approx(2.0)
+    assert run.units == {"spool": "fraction", "valve_command": "V"}
+    assert run.provenance.sha256 == hashlib.sha256(p.read_bytes()).hexdigest()
+    p2 = tmp_path / "rate.h5"
+    with h5py.File(p2, "w") as fh:
+        fh.attrs["rate"] = 500.0
+        fh["displacement"] = np.zeros(n)
+    assert read_run(p2).dt == pytest.approx(0.002)
+    p3 = tmp_path / "none.h5"
+    with h5py.File(p3, "w") as fh:
+        fh["displacement"] = np.zeros(n)
+    with pytest.raises(FormatError, match="no 'time' dataset"):
+        read_run(p3)
+    bad = tmp_path / "bad.h5"
+    bad.write_text("not hdf5")
+    with pytest.raises(FormatError, match="not a readable HDF5"):
+        read_run(bad)
+
+
+def test_read_table_for_static_tests(tmp_path):
+    p = _write_csv(
+        tmp_path / "s.csv", ["displacement", "force"], [(x, 4 * x) for x in range(-3, 4)]
+    )
+    tab = read_table(p, require=["displacement", "force"])
+    np.testing.assert_allclose(tab.column("force"), 4 * tab.column("displacement"))
+    assert tab.units == {"displacement": "in", "force": "kip"}
+    with pytest.raises(OptionError, match="no column 'load'"):
+        tab.column("load")
+    bad = _write_csv(tmp_path / "b.csv", ["displacement", "force"], [(1, 2), (2, ""), (3, 4)])
+    with pytest.raises(FormatError, match="line 3, column 'force': missing value"):
+        read_table(bad)
