@@ -1,0 +1,283 @@
+"""Summary of a simulated run: force tracking, Fourier amplitude ratio near the structure's
+natural frequency (Figs. 5.13, 5.16, 5.17), peak spool opening, and the simulated response
+against the expected one (the structure alone under the exact effective force, Section 6.1.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..data import Trace
+from .core import SimulationResult
+
+#: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
+BAND = 0.1
+
+
+def fourier_amplitude(samples: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided Fourier amplitude |FFT| dt against frequency (Hz) (Appendix 3)."""
+    spec = np.abs(np.fft.rfft(samples)) * dt
+    return np.fft.rfftfreq(samples.size, dt), spec
+
+
+def band_ratio(
+    force: np.ndarray, command: np.ndarray, dt: float, f_lo: float, f_hi: float
+) -> float:
+    """Ratio of the summed Fourier amplitudes of force and command over [f_lo, f_hi] Hz."""
+    f, af = fourier_amplitude(force, dt)
+    _, ac = fourier_amplitude(command, dt)
+    sel = (f >= f_lo) & (f <= f_hi)
+    den = float(np.sum(ac[sel]))
+    return float(np.sum(af[sel])) / den if den > 0 else float("nan")
+
+
+def smoothed_ratio(
+    force: np.ndarray, command: np.ndarray, dt: float, width: float = 0.1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Force/command Fourier amplitude ratio over ``width`` Hz bins.
+
+    Returns
+    -------
+    (centres, ratio, command_content) : arrays
+        Bin centres (Hz), ratio of summed amplitudes (-), summed command amplitude (units*s).
+    """
+    f, af = fourier_amplitude(force, dt)
+    _, ac = fourier_amplitude(command, dt)
+    edges = np.arange(0.0, f[-1] + width, width)
+    idx = np.digitize(f, edges) - 1
+    num = np.bincount(idx, af, edges.size)
+    den = np.bincount(idx, ac, edges.size)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(den > 0, num / den, np.nan)
+    return edges + 0.5 * width, ratio, den
+
+
+@dataclass(frozen=True)
+class ExpectedComparison:
+    """Simulated structural response against the expected one.
+
+    Attributes
+    ----------
+    peak_displacement_expected, peak_displacement_simulated : float
+        in.
+    peak_velocity_expected, peak_velocity_simulated : float
+        in/s.
+    rms_displacement_error : float
+        RMS of (simulated - expected) displacement, in.
+    """
+
+    peak_displacement_expected: float
+    peak_displacement_simulated: float
+    peak_velocity_expected: float
+    peak_velocity_simulated: float
+    rms_displacement_error: float
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-ready values (in, in/s)."""
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class SimulationSummary:
+    """The summary of ``eft simulate``.
+
+    Attributes
+    ----------
+    rms_tracking_error : float
+        RMS of force - command, kip.
+    peak_tracking_error : float
+        Peak |force - command|, kip.
+    peak_command, peak_force : float
+        kip.
+    natural_frequency : float
+        f_n of the structure, Hz (initial stiffness).
+    fourier_ratio_fn : float
+        Force/command Fourier amplitude ratio summed over f_n +- 10%, -.
+    fourier_ratio_low : float
+        The same over 0.2-0.6 Hz (the low-frequency tracking of Eq. 5.4), -.
+    min_ratio, min_ratio_frequency : float
+        Smallest 0.1-Hz-bin ratio over 0.3-10 Hz (where the command has content), - and Hz.
+    peak_spool : float
+        Peak |x_v|, fraction.
+    saturated : int
+        DSP samples beyond the flow table.
+    expected : ExpectedComparison or None
+        Present when the expected response was computed.
+    expected_note : str
+        Why the expected response is absent (empty when present).
+    """
+
+    rms_tracking_error: float
+    peak_tracking_error: float
+    peak_command: float
+    peak_force: float
+    natural_frequency: float
+    fourier_ratio_fn: float
+    fourier_ratio_low: float
+    min_ratio: float
+    min_ratio_frequency: float
+    peak_spool: float
+    saturated: int
+    expected: ExpectedComparison | None
+    expected_note: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (units in :data:`SUMMARY_UNITS`)."""
+        d = {k: v for k, v in self.__dict__.items() if k != "expected"}
+        if self.expected is not None:
+            d.update(self.expected.to_dict())
+        return d
+
+
+SUMMARY_UNITS = {
+    "rms_tracking_error": "kip",
+    "peak_tracking_error": "kip",
+    "peak_command": "kip",
+    "peak_force": "kip",
+    "natural_frequency": "Hz",
+    "fourier_ratio_fn": "-",
+    "fourier_ratio_low": "-",
+    "min_ratio": "-",
+    "min_ratio_frequency": "Hz",
+    "peak_spool": "fraction",
+    "saturated": "samples",
+    "peak_displacement_expected": "in",
+    "peak_displacement_simulated": "in",
+    "peak_velocity_expected": "in/s",
+    "peak_velocity_simulated": "in/s",
+    "rms_displacement_error": "in",
+}
+
+
+def expected_comparison(cfg, result: SimulationResult, command: Trace) -> ExpectedComparison:
+    """Expected response of the structure alone under ``command`` (eftcli.response) against
+    the simulated displacement and velocity (Section 6.1.2)."""
+    from ..response import expected_response
+
+    exp = expected_response(cfg, command)
+    run = result.run
+    t = run.times()
+    xd = np.interp(t, exp.time, exp.displacement)
+    sim_x = run.channels["displacement"]
+    return ExpectedComparison(
+        peak_displacement_expected=float(np.max(np.abs(exp.displacement))),
+        peak_displacement_simulated=float(np.max(np.abs(sim_x))),
+        peak_velocity_expected=float(np.max(np.abs(exp.velocity))),
+        peak_velocity_simulated=float(np.max(np.abs(run.channels["velocity"]))),
+        rms_displacement_error=float(np.sqrt(np.mean((sim_x - xd) ** 2))),
+    )
+
+
+def summarize(
+    cfg, result: SimulationResult, command: Trace, *, expected: bool = True
+) -> SimulationSummary:
+    """Summarize a force-controlled simulation (see :class:`SimulationSummary`).
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+    result : SimulationResult
+    command : Trace
+        The command as given (kip), for the expected response.
+    expected : bool
+        Compute the expected response (needs :mod:`eftcli.response`).
+    """
+    ch = result.run.channels
+    dt = result.run.dt
+    err = ch["force"] - ch["command"]
+    fn = cfg.natural_frequency_hz()
+    centres, ratio, content = smoothed_ratio(ch["force"], ch["command"], dt)
+    # only bins where the command has content (10% of its largest bin)
+    sel = (
+        (centres >= 0.3) & (centres <= 10.0) & np.isfinite(ratio) & (content >= 0.1 * content.max())
+    )
+    if np.any(sel):
+        k = np.flatnonzero(sel)[int(np.nanargmin(ratio[sel]))]
+        min_ratio, min_f = float(ratio[k]), float(centres[k])
+    else:
+        min_ratio, min_f = float("nan"), float("nan")
+    exp, note = None, ""
+    if expected:
+        try:
+            exp = expected_comparison(cfg, result, command)
+        except ImportError:
+            note = "expected response unavailable: eftcli.response is not installed"
+    else:
+        note = "expected response not requested"
+    return SimulationSummary(
+        rms_tracking_error=float(np.sqrt(np.mean(err**2))),
+        peak_tracking_error=float(np.max(np.abs(err))),
+        peak_command=float(np.max(np.abs(ch["command"]))),
+        peak_force=float(np.max(np.abs(ch["force"]))),
+        natural_frequency=fn,
+        fourier_ratio_fn=band_ratio(
+            ch["force"], ch["command"], dt, (1 - BAND) * fn, (1 + BAND) * fn
+        ),
+        fourier_ratio_low=band_ratio(ch["force"], ch["command"], dt, 0.2, 0.6),
+        min_ratio=min_ratio,
+        min_ratio_frequency=min_f,
+        peak_spool=float(np.max(np.abs(ch["spool"]))),
+        saturated=result.saturated,
+        expected=exp,
+        expected_note=note,
+    )
+
+
+@dataclass(frozen=True)
+class Rehearsal:
+    """One or more simulations of a command (e.g. several compensation levels) and their summaries.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        ``"run"`` for a single run, ``"level_<level>"`` for a sweep of levels.
+    results : tuple of SimulationResult
+    summaries : tuple of SimulationSummary
+    """
+
+    labels: tuple[str, ...]
+    results: tuple[SimulationResult, ...]
+    summaries: tuple[SimulationSummary, ...]
+
+
+def rehearse(
+    cfg,
+    command: Trace,
+    *,
+    levels: tuple[float, ...] = (1.0,),
+    expected: bool = True,
+    workers: int | None = None,
+    **options,
+) -> Rehearsal:
+    """Simulate ``command`` (at each compensation level, in parallel processes) and summarize.
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+    command : Trace
+        Force command, kip.
+    levels : tuple of float
+        Compensation levels, fraction; more than one runs :func:`simulate_many`.
+    expected : bool
+        Compare with the expected response (:mod:`eftcli.response`).
+    workers : int or None
+        Processes for a sweep.
+    **options
+        Keyword arguments of :func:`eftcli.simulate.simulate`.
+    """
+    from .core import simulate, simulate_many
+
+    if not levels:
+        levels = (1.0,)
+    if len(levels) == 1:
+        results = [simulate(cfg, command, level=levels[0], **options)]
+        labels = ["run"]
+    else:
+        results = simulate_many(
+            cfg, command, [{"level": lv} for lv in levels], workers=workers, **options
+        )
+        labels = [f"level_{lv:g}" for lv in levels]
+    summaries = [summarize(cfg, r, command, expected=expected) for r in results]
+    return Rehearsal(tuple(labels), tuple(results), tuple(summaries))

@@ -1,0 +1,309 @@
+"""The simulator (eftcli.simulate): model pieces, step control, parallel sweeps, files and CLI."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from eftcli.cli.main import app
+from eftcli.commands import make_sweep, write_command
+from eftcli.config import from_dict, load_system
+from eftcli.data import Trace
+from eftcli.errors import ConvergenceError, MissingKeyError, OptionError
+from eftcli.flowtable import FlowCurve
+from eftcli.simulate import SensorNoise, simulate, simulate_many
+from eftcli.simulate.model import PlantParams
+
+ROOT = Path(__file__).resolve().parents[1]
+SYSTEM = ROOT / "pipelines" / "sdof-cart" / "system.toml"
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_system(SYSTEM)
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    return make_sweep(0.5, 10.0, 4.0, 0.002).trace
+
+
+def _values(cfg) -> dict:
+    return {t: dict(v) for t, v in cfg.values.items()}
+
+
+def test_channels_and_units(cfg, sweep):
+    r = simulate(cfg, sweep)
+    assert set(r.run.channels) >= {
+        "command",
+        "force",
+        "displacement",
+        "velocity",
+        "acceleration",
+        "spool",
+        "load_pressure",
+        "compensation",
+    }
+    assert r.run.units["force"] == "kip" and r.run.units["load_pressure"] == "ksi"
+    assert r.run.dt == pytest.approx(sweep.dt)
+    np.testing.assert_allclose(r.run.channels["command"], sweep.samples, atol=1e-12)
+    # the load cell measures P_L A (Section 3.2.6)
+    np.testing.assert_allclose(
+        r.run.channels["force"], cfg.require("actuator.area") * r.run.channels["load_pressure"]
+    )
+
+
+@pytest.mark.parametrize("kind", ["precompressed", "hysteretic"])
+def test_spring_matches_the_expected_response_model(cfg, kind):
+    from eftcli.response import spring_force
+    from eftcli.simulate import kernel
+
+    v = _values(cfg)
+    if kind == "hysteretic":
+        v["structure"].pop("precompression")
+        v["structure"]["yield_displacement"] = 0.8
+    c = from_dict(v)
+    rng = np.random.default_rng(3)
+    path = np.cumsum(rng.normal(0, 0.15, 400))
+    mine = kernel.spring_series(PlantParams.from_config(c).packed(), path)
+    theirs = spring_force(c).series(path)
+    np.testing.assert_allclose(mine, theirs, atol=1e-12)
+    assert np.ptp(mine) > 0
+
+
+def test_free_vibration_matches_newmark_with_friction(cfg):
+    """Structure alone from an offset: RK4 kernel against eftcli.response (Eq. 3.38, Fig. 3.8)."""
+    from eftcli.response import expected_response
+
+    zero = Trace(np.zeros(4001), 0.005, "kip", name="force")
+    r = simulate(cfg, zero, control="free", initial_displacement=-0.69)
+    exp = expected_response(cfg, zero, initial_displacement=-0.69, substeps=10)
+    x = r.run.channels["displacement"]
+    assert np.max(np.abs(x - exp.displacement)) < 2e-3 * 0.69
+    # friction stops the motion: the structure ends at rest within F_c/k of zero
+    assert abs(r.run.channels["velocity"][-1]) < 1e-9
+    assert (
+        abs(x[-1]) <= cfg.require("structure.friction") / cfg.require("structure.stiffness") + 1e-9
+    )
+
+
+def test_hysteretic_free_vibration_matches_newmark(cfg):
+    """Yielding spring (Chapter 8) released beyond yield: kernel against eftcli.response."""
+    from eftcli.response import expected_response
+
+    v = _values(cfg)
+    v["structure"].pop("precompression")
+    v["structure"]["yield_displacement"] = 0.4
+    c = from_dict(v)
+    zero = Trace(np.zeros(1001), 0.005, "kip", name="force")
+    r = simulate(c, zero, control="free", initial_displacement=1.5)
+    exp = expected_response(c, zero, initial_displacement=1.5, substeps=10)
+    x = r.run.channels["displacement"]
+    assert np.max(np.abs(x - exp.displacement)) < 2e-3 * 1.5
+    elastic = simulate(cfg, zero, control="free", initial_displacement=1.5).run.channels[
+        "displacement"
+    ]
+    assert np.max(np.abs(x - elastic)) > 0.3  # the yielding changed the response
+
+
+def test_step_halving_check_passes_and_reports(cfg, sweep):
+    r = simulate(
+        cfg, sweep, compensation="nonlinear", flow=FlowCurve.thesis_table_4_2(), check_step=True
+    )
+    assert r.convergence is not None
+    assert r.convergence.relative_change < 1e-3
+    assert r.convergence.peak_force > 0.3
+
+
+def test_too_large_step_is_refused(cfg, sweep):
+    v = _values(cfg)
+    v["compensation"]["sample_period"] = 0.01
+    coarse = from_dict(v)
+    with pytest.raises(ConvergenceError, match="too large"):
+        simulate(coarse, sweep, step=0.01)
+    with pytest.raises(OptionError, match="divide"):
+        simulate(cfg, sweep, step=0.0003)
+
+
+def test_unconverged_step_fails_the_halving_check(cfg):
+    v = _values(cfg)
+    v["compensation"]["sample_period"] = 0.003
+    coarse = from_dict(v)
+    cmd = make_sweep(0.5, 10.0, 3.0, 0.003).trace
+    with pytest.raises(ConvergenceError, match="not converged"):
+        simulate(coarse, cmd, step=0.003, check_step=True)
+    # the default step (from the fastest mode) passes the same check
+    assert simulate(coarse, cmd, check_step=True).convergence.relative_change < 1e-3
+
+
+def test_missing_key_names_it(cfg, sweep):
+    v = _values(cfg)
+    v["servovalve"].pop("pilot_time_constant")
+    c = from_dict(v)
+    with pytest.raises(MissingKeyError, match="pilot_time_constant"):
+        simulate(c, sweep)
+    # the first-order valve model does not need it
+    r = simulate(c, sweep, valve_model="first-order")
+    assert r.settings.valve_model == "first-order"
+
+
+def test_valve_models_agree_at_low_frequency(cfg):
+    slow = make_sweep(0.5, 1.0, 4.0, 0.002).trace
+    f2 = simulate(cfg, slow).run.channels["force"]
+    for model in ("first-order", "gain"):
+        f = simulate(cfg, slow, valve_model=model).run.channels["force"]
+        assert np.max(np.abs(f - f2)) < 0.02 * 0.5
+
+
+def test_noise_is_seeded(cfg, sweep):
+    n = SensorNoise(force=0.005, displacement=0.001)
+    a = simulate(cfg, sweep, compensation="linear", noise=n, seed=4)
+    b = simulate(cfg, sweep, compensation="linear", noise=n, seed=4)
+    c = simulate(cfg, sweep, compensation="linear", noise=n, seed=5)
+    clean = simulate(cfg, sweep, compensation="linear")
+    np.testing.assert_array_equal(a.run.channels["force"], b.run.channels["force"])
+    assert not np.array_equal(a.run.channels["force"], c.run.channels["force"])
+    # the linear DSP does not read the load cell: the force noise is measurement noise only
+    resid = a.run.channels["force"] - clean.run.channels["force"]
+    assert 0.0045 < np.std(resid) < 0.0055
+    # velocity-transducer noise enters the DSP and so the applied force itself
+    v = simulate(cfg, sweep, compensation="linear", noise=SensorNoise(velocity=0.05), seed=4)
+    assert np.std(v.run.channels["force"] - clean.run.channels["force"]) > 0.005
+    with pytest.raises(OptionError):
+        SensorNoise(force=-1.0)
+
+
+def test_constant_leakage_lowers_the_force(cfg):
+    """Section 7.1.1: a constant leakage puts the force below the command at all frequencies."""
+    cmd = make_sweep(0.5, 10.0, 4.0, 0.002).trace
+    v = _values(cfg)
+    v["actuator"]["constant_leakage"] = 2.0
+    leaky = simulate(from_dict(v), cmd, compensation="nonlinear").run.channels["force"]
+    tight = simulate(cfg, cmd, compensation="nonlinear").run.channels["force"]
+    assert np.sqrt(np.mean(leaky**2)) < 0.97 * np.sqrt(np.mean(tight**2))
+
+
+def test_simulate_many_matches_serial(cfg, sweep):
+    levels = [0.9, 1.0]
+    par = simulate_many(
+        cfg, sweep, [{"level": lv} for lv in levels], workers=2, compensation="linear"
+    )
+    for lv, r in zip(levels, par, strict=True):
+        ser = simulate(cfg, sweep, compensation="linear", level=lv)
+        np.testing.assert_array_equal(r.run.channels["force"], ser.run.channels["force"])
+        assert r.settings.level == lv
+    assert not np.array_equal(par[0].run.channels["force"], par[1].run.channels["force"])
+
+
+# -- CLI -------------------------------------------------------------------------------------
+runner = CliRunner()
+
+
+@pytest.fixture()
+def command_file(tmp_path):
+    p = tmp_path / "sweep.txt"
+    write_command(p, make_sweep(0.5, 10.0, 2.0, 0.002).trace, "test sweep")
+    return p
+
+
+def test_cli_simulate_hdf5_and_csv(tmp_path, command_file):
+    import h5py
+
+    out = tmp_path / "r.h5"
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            str(command_file),
+            "-c",
+            str(SYSTEM),
+            "--compensation",
+            "nonlinear",
+            "--out",
+            str(out),
+            "--plot",
+            str(tmp_path / "f.png"),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "peak spool" in res.output and "fourier ratio fn" in res.output
+    with h5py.File(out) as fh:
+        assert fh["force"].attrs["units"] == "kip" and fh["time"].attrs["units"] == "s"
+        assert fh["spool"].attrs["units"] == "fraction"
+        assert fh["time"].shape == fh["compensation"].shape
+    assert (tmp_path / "f.png").stat().st_size > 1000
+    # existing output without --force: exit 2, file untouched
+    before = out.read_bytes()
+    res = runner.invoke(app, ["simulate", str(command_file), "-c", str(SYSTEM), "--out", str(out)])
+    assert res.exit_code == 2 and "--force" in res.output
+    assert out.read_bytes() == before
+    csv = tmp_path / "r.csv"
+    res = runner.invoke(
+        app, ["simulate", str(command_file), "-c", str(SYSTEM), "--csv", "--out", str(csv)]
+    )
+    assert res.exit_code == 0, res.output
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("# units: time s, command kip")
+    assert lines[1].split(",")[:3] == ["time", "command", "force"]
+
+
+def test_cli_simulate_level_sweep(tmp_path, command_file):
+    import h5py
+
+    out = tmp_path / "levels.h5"
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            str(command_file),
+            "-c",
+            str(SYSTEM),
+            "--compensation",
+            "linear",
+            "--level",
+            "0.9,1.0",
+            "--out",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    with h5py.File(out) as fh:
+        assert set(fh) == {"level_0.9", "level_1"}
+
+
+def test_cli_simulate_bad_inputs_exit_2(tmp_path, command_file):
+    bad_cmd = tmp_path / "bad.txt"
+    bad_cmd.write_text("# note\nthree\n0.002\n")
+    out = tmp_path / "x.h5"
+    res = runner.invoke(app, ["simulate", str(bad_cmd), "-c", str(SYSTEM), "--out", str(out)])
+    assert res.exit_code == 2 and res.output.startswith("error:")
+    flow = tmp_path / "flow.csv"
+    flow.write_text("spool,flow\n-1,-500\n-0.5,-300\n0,0\n0.5,-10\n1,500\n")
+    res = runner.invoke(
+        app,
+        ["simulate", str(command_file), "-c", str(SYSTEM), "--flow", str(flow), "--out", str(out)],
+    )
+    assert res.exit_code == 2 and "ambiguous" in res.output
+    res = runner.invoke(
+        app,
+        ["simulate", str(command_file), "-c", str(SYSTEM), "--step", "0.0003", "--out", str(out)],
+    )
+    assert res.exit_code == 2 and "step" in res.output
+    assert not out.exists()
+    assert not any(p.name.startswith(".x.h5") for p in tmp_path.iterdir())
+
+
+def test_timing_sanity(cfg):
+    """A 16-s sweep runs well under real time once compiled (the speed claim is in benchmarks/)."""
+    import time
+
+    cmd = make_sweep(0.5, 10.0, 16.0, 0.002).trace
+    simulate(cfg, cmd)  # compiled / loaded from cache
+    t = time.perf_counter()
+    simulate(cfg, cmd, compensation="nonlinear")
+    assert time.perf_counter() - t < 16.0 / 20.0
+    assert math.isfinite(t)
