@@ -73,6 +73,45 @@ def command_line() -> str:
     return shlex.join(["eft", *sys.argv[1:]]) if sys.argv else "eft"
 
 
-def paths(values: Iterable[Path]) -> list[Path]:
-    """Return a list of paths (helper for variadic arguments)."""
-    return [Path(v) for v in values]
+def check_outputs(force: bool, *outputs: Path | None) -> None:
+    """Refuse, before any work, outputs that exist without ``--force`` (``None`` entries skipped)."""
+    from ..fileio import check_output
+
+    for p in outputs:
+        if p is not None:
+            check_output(p, force)
+
+
+def write_result(out: Path | None, result: dict[str, Any], force: bool) -> None:
+    """Write a command's result as JSON (when ``--out`` is given) and say so."""
+    if out is None:
+        return
+    from ..fileio import write_json
+
+    write_json(out, result, force)
+    note(f"wrote {out}")
+
+
+def record_step(
+    store: Path | None,
+    step: str,
+    result: dict[str, Any],
+    units: dict[str, str],
+    inputs: Iterable[Path | str | None],
+    tables: dict[str, Any] | None = None,
+) -> None:
+    """Record a result in the campaign file given by ``--store`` (nothing when it is ``None``)."""
+    if store is None:
+        return
+    from ..store import record_result
+
+    where = record_result(
+        store,
+        step,
+        result,
+        units=units,
+        inputs=[str(p) for p in inputs if p is not None],
+        command_line=command_line(),
+        tables=tables,
+    )
+    note(f"recorded in {store}:{where}")

@@ -6,30 +6,19 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG, FORCE, PLOT, STORE, command_line, note, print_table
+from .common import (
+    CONFIG,
+    FORCE,
+    PLOT,
+    STORE,
+    check_outputs,
+    note,
+    print_table,
+    record_step,
+    write_result,
+)
 
 OUT = typer.Option(None, "--out", "-o", help="Write the result as JSON to this file.")
-
-
-def _check_outputs(force: bool, *paths: Path | None) -> None:
-    from ..fileio import check_output
-
-    for p in paths:
-        if p is not None:
-            check_output(p, force)
-
-
-def _store(
-    store: Path | None, step: str, result: dict, units: dict, inputs: list, tables=None
-) -> None:
-    if store is None:
-        return
-    from ..store import record_result
-
-    path = record_result(
-        store, step, result, units=units, inputs=inputs, command_line=command_line(), tables=tables
-    )
-    note(f"recorded in {store}:{path}")
 
 
 def gain(
@@ -53,7 +42,7 @@ def gain(
     from ..config import load_system
     from ..design.stability import GAIN_UNITS, design_gain, parse_range
 
-    _check_outputs(force, out, plot)
+    check_outputs(force, out, plot)
     cfg = load_system(config)
     cl = None if leakage_range is None else parse_range(leakage_range)
     design = design_gain(cfg, p_gain=p_gain, leakage_range=cl)
@@ -96,17 +85,13 @@ def gain(
         )
         tables = {"leakage_curve": {"leakage": c.leakage, "max_p_gain": c.max_p_gain}}
     result = design.to_dict()
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, result, force)
-        note(f"wrote {out}")
+    write_result(out, result, force)
     if plot is not None:
         from ..plots.design import plot_gain
 
         plot_gain(design, plot, force)
         note(f"wrote {plot}")
-    _store(store, "design/gain", result, GAIN_UNITS, [config], tables)
+    record_step(store, "design/gain", result, GAIN_UNITS, [config], tables)
 
 
 def flow_test(
@@ -138,7 +123,7 @@ def flow_test(
     from ..design.flowtest import flow_test_plan
     from ..errors import OptionError
 
-    _check_outputs(force, out)
+    check_outputs(force, out)
     try:
         targets = [float(v) for v in openings.split(",") if v.strip()]
     except ValueError:
@@ -179,12 +164,8 @@ def flow_test(
         ),
     )
     result = plan.to_dict()
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, result, force)
-        note(f"wrote {out}")
-    _store(
+    write_result(out, result, force)
+    record_step(
         store,
         "design/flow-test",
         result,
@@ -213,7 +194,7 @@ def compensation(
     from ..config import load_system
     from ..design.compensation import COMPENSATION_UNITS, design_compensation
 
-    _check_outputs(force, out)
+    check_outputs(force, out)
     cfg = load_system(config)
     d = design_compensation(cfg, delay=delay)
     c_cur, c_in, c_out = d.lead_coefficients
@@ -247,12 +228,8 @@ def compensation(
         ]
     print_table("Compensation constants (Sections 5.4.1, 6.3)", rows)
     result = d.to_dict()
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, result, force)
-        note(f"wrote {out}")
-    _store(store, "design/compensation", result, COMPENSATION_UNITS, [config])
+    write_result(out, result, force)
+    record_step(store, "design/compensation", result, COMPENSATION_UNITS, [config])
 
 
 def check(
@@ -276,7 +253,7 @@ def check(
     from ..flowtable import read_flow_table
     from .main import EXIT_LIMIT
 
-    _check_outputs(force, out)
+    check_outputs(force, out)
     cfg = load_system(config)
     command = read_command(command_file)
     curve = None if flow is None else read_flow_table(flow)
@@ -302,13 +279,9 @@ def check(
     )
     note(f"verdict: {result.verdict}")
     data = result.to_dict()
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, data, force)
-        note(f"wrote {out}")
+    write_result(out, data, force)
     inputs = [command_file, config] + ([flow] if flow is not None else [])
-    _store(
+    record_step(
         store,
         "check",
         data,

@@ -12,7 +12,17 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG_OPTIONAL, FORCE, PLOT, STORE, command_line, note, print_table
+from .common import (
+    CONFIG_OPTIONAL,
+    FORCE,
+    PLOT,
+    STORE,
+    check_outputs,
+    note,
+    print_table,
+    record_step,
+    write_result,
+)
 
 TIME = typer.Option("time", "--time", help="Name of the time column (s) of CSV runs.")
 SCALE = typer.Option(
@@ -26,44 +36,12 @@ DROP_NAN = typer.Option(
 )
 
 
-def _check_outputs(force: bool, *paths: Path | None) -> None:
-    from ..fileio import check_output
-
-    for p in paths:
-        if p is not None:
-            check_output(p, force)
-
-
 def _read(path: Path, time: str, scale: list[str] | None, drop_nan: bool, require: list[str]):
     from ..runs import parse_scale, read_run
 
     return read_run(
         path, time=time, scale=parse_scale(scale or []), drop_nan=drop_nan, require=require
     )
-
-
-def _store(
-    store: Path | None,
-    step: str,
-    result: dict,
-    units: dict,
-    inputs: list[Path],
-    tables: dict | None = None,
-) -> None:
-    if store is None:
-        return
-    from ..store import record_result
-
-    where = record_result(
-        store,
-        step,
-        result,
-        units=units,
-        inputs=[str(p) for p in inputs],
-        command_line=command_line(),
-        tables=tables,
-    )
-    note(f"recorded in {store}:{where}")
 
 
 def _opt(value: float | None) -> float | str:
@@ -104,7 +82,7 @@ def valve(
     """Servovalve dynamics from a sinesweep: H1 response, Eq. (A3.4) fit, delay (Eq. 4.6)."""
     from ..identify.valve import UNITS, identify_valve
 
-    _check_outputs(force, out, plot)
+    check_outputs(force, out, plot)
     cfg = None
     if config is not None:
         from ..config import load_system
@@ -150,18 +128,14 @@ def valve(
             [(n, s, v, u) for n, s, v, u in spec if s is not None],
             ("quantity", "system file", "identified", "unit"),
         )
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, result, force)
-        note(f"wrote {out}")
+    write_result(out, result, force)
     if plot is not None:
         from ..plots.identify import plot_valve
 
         plot_valve(r, plot, force)
         note(f"wrote {plot}")
     fr = r.frequency_response
-    _store(
+    record_step(
         store,
         "identify/valve",
         result,
@@ -238,7 +212,7 @@ def flow(
     from ..errors import OptionError
     from ..identify.flow import UNITS, identify_flow, write_flow_table
 
-    _check_outputs(force, out, json_out, plot)
+    check_outputs(force, out, json_out, plot)
     cfg = None
     if config is not None:
         from ..config import load_system
@@ -314,17 +288,13 @@ def flow(
     write_flow_table(r, out, force)
     note(f"wrote {out}")
     result = r.to_dict()
-    if json_out is not None:
-        from ..fileio import write_json
-
-        write_json(json_out, result, force)
-        note(f"wrote {json_out}")
+    write_result(json_out, result, force)
     if plot is not None:
         from ..plots.identify import plot_flow
 
         plot_flow(r, plot, force)
         note(f"wrote {plot}")
-    _store(store, "identify/flow", result, UNITS, list(runs), {"flow_curve": r.table()})
+    record_step(store, "identify/flow", result, UNITS, list(runs), {"flow_curve": r.table()})
 
 
 def stiffness(
@@ -353,7 +323,7 @@ def stiffness(
     from ..identify.structure import STIFFNESS_UNITS, identify_stiffness
     from ..runs import parse_scale, read_table
 
-    _check_outputs(force, out, plot)
+    check_outputs(force, out, plot)
     table = read_table(file, scale=parse_scale(scale or []), require=[displacement, force_column])
     r = identify_stiffness(
         table.column(displacement), table.column(force_column), bilinear=bilinear, source=str(file)
@@ -371,17 +341,13 @@ def stiffness(
     ]
     print_table(f"Stiffness ({r.model} fit through the origin) from {file}", rows)
     result = r.to_dict()
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, result, force)
-        note(f"wrote {out}")
+    write_result(out, result, force)
     if plot is not None:
         from ..plots.identify import plot_stiffness
 
         plot_stiffness(r, plot, force)
         note(f"wrote {plot}")
-    _store(store, "identify/stiffness", result, STIFFNESS_UNITS, [file])
+    record_step(store, "identify/stiffness", result, STIFFNESS_UNITS, [file])
 
 
 def damping(
@@ -430,7 +396,7 @@ def damping(
     from ..errors import OptionError
     from ..identify.structure import DAMPING_UNITS, identify_damping
 
-    _check_outputs(force, out, plot)
+    check_outputs(force, out, plot)
     cfg = None
     if config is not None:
         from ..config import load_system
@@ -509,17 +475,13 @@ def damping(
         ("quantity", "value", "unit", "95 % interval"),
     )
     result = r.to_dict()
-    if out is not None:
-        from ..fileio import write_json
-
-        write_json(out, result, force)
-        note(f"wrote {out}")
+    write_result(out, result, force)
     if plot is not None:
         from ..plots.identify import plot_damping
 
         plot_damping(r, plot, force)
         note(f"wrote {plot}")
-    _store(store, "identify/damping", result, DAMPING_UNITS, [file])
+    record_step(store, "identify/damping", result, DAMPING_UNITS, [file])
 
 
 def register(app: typer.Typer) -> None:

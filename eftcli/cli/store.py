@@ -153,7 +153,7 @@ def add(
     ),
 ) -> None:
     """Record files produced by a command without --store as a new version of a step."""
-    from ..store import import_files
+    from ..store_import import import_files
 
     path = import_files(
         store,
