@@ -70,6 +70,14 @@ SD := sample_data/$(PIPELINE)
 
 -include $(P)/pipeline.mk
 
+PIPELINE_GOALS := demo system valve flow structure gain flow-test commands check header \
+	compensator rehearse report sample-data-one
+ifneq ($(filter $(PIPELINE_GOALS),$(MAKECMDGOALS)),)
+ifeq ($(wildcard $(P)/pipeline.mk),)
+$(error no pipeline $(P) (pipeline.mk missing); pipelines: $(notdir $(wildcard pipelines/*)))
+endif
+endif
+
 # Ensure the pipeline exists before running any of its steps.
 $(S) $(B)/commands $(B)/rehearse $(B)/compensator: | $(STAMP)
 	@test -f $(P)/pipeline.mk || { echo "error: no pipeline $(P) (pipelines: $(notdir $(wildcard pipelines/*)))"; exit 2; }

@@ -22,11 +22,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import SystemConfig
-from ..config import STEP_REQUIREMENTS
 from ..errors import ConvergenceError, OptionError
 
 _PURPOSE = "the maximum controller P gain (eft design gain)"
-_KEYS = STEP_REQUIREMENTS["design gain"]  # the keys `eft config check` lists for this step
+_KEYS = (
+    "structure.mass",
+    "structure.damping",
+    "structure.stiffness",
+    "actuator.area",
+    "actuator.compressibility",
+    "actuator.leakage",
+    "servovalve.flow_gain",
+    "servovalve.pilot_flow_gain",
+    "servovalve.pilot_time_constant",
+    "servovalve.spool_area",
+    "servovalve.lvdt_gain",
+    "servovalve.max_stroke",
+    "controller.force_conversion",
+)
 
 
 @dataclass(frozen=True)
