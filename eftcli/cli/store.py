@@ -69,7 +69,7 @@ def ls(
                 f"v{v.version:03d}" + ("" if all_versions or count == 1 else f" of {count}"),
                 v.status,
                 v.created_utc,
-                "stale" if stale else "",
+                f"{stale} changed" if stale else "unchanged",
                 ", ".join(v.tables) or "-",
             )
         )

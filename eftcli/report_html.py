@@ -1,0 +1,106 @@
+"""HTML building blocks of the campaign report: one self-contained page (inline CSS,
+images as base64 ``data:`` URIs, no external resources), so a lab can archive one file.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+CSS = """
+body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;margin:1.5em auto;max-width:62em;color:#111;line-height:1.35}
+h1{font-size:1.5em;margin-bottom:.2em} h2{font-size:1.2em;border-bottom:1px solid #999;padding-bottom:.15em;margin-top:1.6em}
+h3{font-size:1em;margin:.9em 0 .3em}
+table{border-collapse:collapse;margin:.4em 0 .8em;font-size:.86em}
+td,th{border:1px solid #bbb;padding:.15em .5em;text-align:left;vertical-align:top}
+th{background:#eee} td.num{text-align:right;font-family:DejaVu Sans Mono,monospace}
+.meta{color:#444;font-size:.85em} .small{font-size:.8em;color:#555}
+.badge{display:inline-block;padding:0 .45em;border-radius:.3em;font-size:.8em;margin-left:.5em;color:#fff}
+.ok{background:#2a7a2a} .failed{background:#b00020} .missing,.notrun{background:#777} .stale{background:#c77700}
+ul.warnings li{margin:.2em 0} li.error{color:#b00020;font-weight:bold} li.warning{color:#8a4b00} li.info{color:#333}
+pre{background:#f6f6f6;border:1px solid #ddd;padding:.5em;font-size:.78em;overflow-x:auto}
+img{max-width:100%;border:1px solid #ddd;margin:.3em 0}
+nav a{margin-right:.8em;font-size:.85em}
+"""
+
+# Marks every image that decoded (naturalWidth > 0), so a headless browser's DOM dump shows it.
+SCRIPT = """
+window.addEventListener('load', function () {
+  var imgs = document.querySelectorAll('img'); var ok = 0;
+  imgs.forEach(function (im) { var r = im.complete && im.naturalWidth > 0;
+    im.setAttribute('data-rendered', r ? 'yes' : 'no'); if (r) { ok += 1; } });
+  document.body.setAttribute('data-images', imgs.length + ':' + ok);
+});
+"""
+
+
+def esc(value: Any) -> str:
+    """HTML-escape ``str(value)``."""
+    return html.escape(str(value), quote=True)
+
+
+def fmt(value: Any, digits: int = 5) -> str:
+    """A value for a table cell: numbers to ``digits`` significant digits, lists as JSON."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "NaN" if math.isnan(value) else f"{value:.{digits}g}"
+    if isinstance(value, list) and value and all(isinstance(x, int | float) for x in value):
+        text = "[" + ", ".join(fmt(x, 4) for x in value) + "]"
+        return text if len(text) <= 160 else text[:157] + "..."
+    if isinstance(value, list | dict):
+        text = json.dumps(value, default=str)
+        return text if len(text) <= 160 else text[:157] + "..."
+    return str(value)
+
+
+def _cell(value: Any) -> str:
+    num = isinstance(value, int | float) and not isinstance(value, bool)
+    return f'<td class="num">{esc(fmt(value))}</td>' if num else f"<td>{esc(fmt(value))}</td>"
+
+
+def table(rows: Iterable[Sequence[Any]], columns: Sequence[str], caption: str = "") -> str:
+    """An HTML table of ``rows`` under the header ``columns``."""
+    head = "".join(f"<th>{esc(c)}</th>" for c in columns)
+    body = "".join("<tr>" + "".join(_cell(v) for v in row) + "</tr>" for row in rows)
+    cap = f"<caption>{esc(caption)}</caption>" if caption else ""
+    return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def image(png: bytes, alt: str) -> str:
+    """An ``<img>`` with the PNG embedded as a base64 data URI."""
+    data = base64.b64encode(png).decode("ascii")
+    return f'<figure><img alt="{esc(alt)}" src="data:image/png;base64,{data}"><figcaption class="small">{esc(alt)}</figcaption></figure>'
+
+
+def badge(status: str) -> str:
+    """A coloured status label: ok, failed, not run, stale."""
+    cls = {
+        "ok": "ok",
+        "failed": "failed",
+        "missing": "missing",
+        "not run": "notrun",
+        "stale": "stale",
+    }.get(status, "notrun")
+    return f'<span class="badge {cls}">{esc(status)}</span>'
+
+
+def pre(text: str) -> str:
+    """Preformatted text (e.g. a command's printed summary)."""
+    return f"<pre>{esc(text)}</pre>"
+
+
+def page(title: str, meta: str, nav: Sequence[tuple[str, str]], body: str) -> str:
+    """The whole HTML document."""
+    links = "".join(f'<a href="#{esc(i)}">{esc(t)}</a>' for i, t in nav)
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>{esc(title)}</title><style>{CSS}</style><script>{SCRIPT}</script></head>"
+        f'<body><h1>{esc(title)}</h1><p class="meta">{meta}</p><nav>{links}</nav>{body}</body></html>\n'
+    )

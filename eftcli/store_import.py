@@ -1,0 +1,246 @@
+"""Import the files other ``eft`` commands write into the campaign file (``eft store add``).
+
+Commands without a ``--store`` option (``eft make-command``, ``eft make-sweep``,
+``eft simulate``, ``eft export ...``, and ``eft check`` in the Makefile, which records one
+step per command file) write JSON, CSV, HDF5 or text files; :func:`import_files` turns
+those into one new version of a step of the campaign file (:mod:`eftcli.store`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import FormatError, OptionError
+from .fileio import check_input
+from .store import record_result
+
+
+def _read_csv_table(path: Path) -> dict[str, np.ndarray]:
+    import pandas as pd
+
+    try:
+        df = pd.read_csv(path, comment="#")
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise FormatError(f"{path}: not a readable CSV table ({exc})") from None
+    cols: dict[str, np.ndarray] = {}
+    for c in df.columns:
+        s = df[c]
+        if s.dtype == object:
+            low = s.dropna().astype(str).str.strip().str.lower()
+            if len(low) and low.isin(["true", "false"]).all() and not s.isna().any():
+                cols[str(c)] = low.eq("true").to_numpy()
+                continue
+            cols[str(c)] = np.asarray(["" if pd.isna(v) else str(v) for v in s], dtype=object)
+        else:
+            cols[str(c)] = s.to_numpy()
+    return cols
+
+
+def _h5_attr(value: Any) -> Any:
+    """A root attribute of an imported HDF5 file as a JSON-able value (JSON text decoded)."""
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "replace")
+    if isinstance(value, str):
+        try:
+            return json.loads(value) if value[:1] in "{[" else value
+        except json.JSONDecodeError:
+            return value
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _read_h5_table(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict[str, Any]]:
+    import h5py
+
+    cols: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    attrs: dict[str, Any] = {}
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {str(k): _h5_attr(v) for k, v in f.attrs.items()}
+            for name, ds in f.items():
+                if isinstance(ds, h5py.Dataset) and ds.ndim == 1 and ds.dtype.kind in "biuf":
+                    cols[name] = ds[()]
+                    u = ds.attrs.get("units", ds.attrs.get("unit"))
+                    if u is not None:
+                        units[name] = u.decode() if isinstance(u, bytes) else str(u)
+    except OSError as exc:
+        raise FormatError(f"{path}: not a readable HDF5 file ({exc})") from None
+    if not cols:
+        raise FormatError(f"{path}: no 1-D numeric datasets at the top level")
+    lengths = {v.size for v in cols.values()}
+    if len(lengths) > 1:
+        n = max(lengths, key=lambda k: sum(v.size == k for v in cols.values()))
+        cols = {k: v for k, v in cols.items() if v.size == n}
+    return cols, units, attrs
+
+
+_TEXT_SUFFIXES = (".txt", ".log", ".cmd", ".dat", ".h")
+_MAX_TEXT_BYTES = 200_000
+
+
+def _import_text(
+    path: Path, result: dict[str, Any], units: dict[str, str], tables: dict[str, dict[str, Any]]
+) -> None:
+    """A command file becomes a summary and a ``command`` table; other text, a text value."""
+    from .commands import read_command
+    from .errors import EftError
+
+    try:
+        trace = read_command(path)
+    except EftError:
+        if path.stat().st_size <= _MAX_TEXT_BYTES:
+            result[f"{_table_name(path)}_text"] = path.read_text(encoding="utf-8", errors="replace")
+        return
+    peak, t_peak = trace.peak()
+    result.update(
+        {
+            "npts": trace.npts,
+            "dt": trace.dt,
+            "duration": trace.duration,
+            "peak_force": peak,
+            "peak_time": t_peak,
+            "rms_force": trace.rms(),
+            "command_note": trace.provenance.description,
+        }
+    )
+    units.update(
+        {
+            "dt": "s",
+            "duration": "s",
+            "peak_force": "kip",
+            "peak_time": "s",
+            "rms_force": "kip",
+            "command.time": "s",
+            "command.force": "kip",
+        }
+    )
+    tables["command"] = {"time": trace.times(), "force": np.asarray(trace.samples)}
+
+
+def _table_name(path: Path) -> str:
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)
+    return name
+
+
+def import_files(
+    store: str | os.PathLike[str],
+    step: str,
+    files: Iterable[str | os.PathLike[str]],
+    *,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+    units: Mapping[str, str] | None = None,
+    command_line: str = "",
+    status: str = "ok",
+    note: str = "",
+    values: Mapping[str, Any] | None = None,
+    max_rows: int | None = None,
+) -> str:
+    """Record files written by a command without ``--store`` as a new version of ``step``.
+
+    * ``.json``: an object whose members become result values (a ``"units"`` member,
+      ``{key: unit}``, supplies units; lists of objects become JSON text values);
+    * ``.csv``: a table named after the file stem (``true``/``false`` columns as bool);
+    * ``.h5``/``.hdf5``: the top-level 1-D numeric datasets as a table named after the
+      stem, with their ``units`` attributes; the root attributes as result values (JSON
+      text decoded; the members of a ``summary`` object become top-level values);
+    * ``.toml``: a system file: every given and derived value with its unit
+      (:meth:`eftcli.config.SystemConfig.summary`);
+    * a command file (Appendix 5 format, ``.txt``): its summary (N, dt, duration, peak,
+      RMS, note) and a table ``command`` with columns ``time`` (s) and ``force`` (kip);
+    * another text file (``.txt``, ``.log``, ``.h``, up to 200 kB): its text as the value
+      ``<stem>_text`` (e.g. a command's printed summary);
+    * anything else (``.c``, ``.png``): recorded as an output by SHA-256 only.
+
+    ``max_rows`` keeps every k-th row of longer tables (k recorded as
+    ``<table>_decimation``), to keep the campaign file small.
+
+    Imported files are recorded as the version's *outputs*; ``inputs`` are what the
+    step read (their SHA-256 lets the report flag stale steps).
+
+    Returns
+    -------
+    str
+        HDF5 path of the new version.
+    """
+    from .config import load_system
+
+    result: dict[str, Any] = {}
+    all_units: dict[str, str] = {}
+    tables: dict[str, dict[str, Any]] = {}
+    files = [Path(p) for p in files]
+    for p in files:
+        check_input(p)
+        ext = p.suffix.lower()
+        if ext == ".json":
+            try:
+                obj = json.loads(p.read_text(encoding="utf-8"))
+            except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+                raise FormatError(f"{p}: invalid JSON ({exc})") from None
+            if not isinstance(obj, dict):
+                raise FormatError(f"{p}: the JSON must be an object {{key: value}}")
+            u = obj.pop("units", None)
+            if isinstance(u, dict):
+                all_units.update({str(k): str(v) for k, v in u.items() if isinstance(v, str)})
+            result.update(obj)
+        elif ext == ".csv":
+            tables[_table_name(p)] = _read_csv_table(p)
+        elif ext in (".h5", ".hdf5"):
+            cols, u, attrs = _read_h5_table(p)
+            tables[_table_name(p)] = cols
+            summary = attrs.pop("summary", None)
+            if isinstance(summary, dict):  # e.g. `eft simulate`'s summary: top-level values
+                result.update(summary)
+            result.update(attrs)
+            all_units.update({f"{_table_name(p)}.{k}": v for k, v in u.items()})
+        elif ext == ".toml":
+            cfg = load_system(p)
+            derived = []
+            for key, value, unit, how in cfg.summary():
+                result[key] = value
+                all_units[key] = unit
+                if how != "given":
+                    derived.append(key)
+            result["spring"] = cfg.spring
+            result["natural_frequency_hz"] = cfg.natural_frequency_hz()
+            all_units["natural_frequency_hz"] = "Hz"
+            result["derived_keys"] = [*derived, "spring", "natural_frequency_hz"]
+        elif ext in _TEXT_SUFFIXES:
+            _import_text(p, result, all_units, tables)
+    if values:
+        result.update(values)
+    all_units.update(units or {})
+    if max_rows is not None:
+        if max_rows < 2:
+            raise OptionError(f"--max-rows {max_rows}: must be at least 2")
+        for name, cols in tables.items():
+            n = len(next(iter(cols.values()))) if cols else 0
+            if n > max_rows:
+                stride = math.ceil(n / max_rows)
+                tables[name] = {c: np.asarray(a)[::stride] for c, a in cols.items()}
+                result[f"{name}_decimation"] = stride
+                result[f"{name}_rows_in_file"] = n
+    return record_result(
+        store,
+        step,
+        result,
+        units=all_units,
+        inputs=inputs,
+        command_line=command_line,
+        tables=tables,
+        outputs=files,
+        status=status,
+        note=note,
+    )
+
+
+__all__ = ["import_files"]
