@@ -22,6 +22,7 @@ HERE = Path(__file__).parent
 APPENDIX6 = HERE / "appendix6"
 sys.path.insert(0, str(APPENDIX6))
 from listing import listing_from_thesis, routines_for_strict_build  # noqa: E402
+
 GOLDEN = HERE / "golden" / "eft_nonlinear_table_4_2.h"
 DATE = "2026-01-01T00:00:00Z"
 GCC = shutil.which("gcc")
@@ -117,7 +118,9 @@ def test_header_alone_compiles_strictly(tmp_path):
 def test_appendix6_lookup_and_lead_against_python(tmp_path, thesis):
     curve = FlowCurve.thesis_table_4_2()
     (tmp_path / "eft_nonlinear.h").write_text(render_header(curve, cfg(), date=DATE))
-    (tmp_path / "appendix6_routines.c").write_text(routines_for_strict_build(listing_from_thesis(thesis)))
+    (tmp_path / "appendix6_routines.c").write_text(
+        routines_for_strict_build(listing_from_thesis(thesis))
+    )
     _gcc(
         [
             "-std=c99",
