@@ -5,6 +5,8 @@
 #   make <step>                    - one Appendix 3 step and what it needs (see `make help`)
 # Both create the virtual environment .venv when it is missing.
 
+.DEFAULT_GOAL := demo
+
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -20,6 +22,8 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@# Compile the simulator's numba kernels once so that every later run starts fast.
+	-$(PY) -m eftcli.simulate.warmup
 	touch $(STAMP)
 
 test: $(STAMP)

@@ -3,7 +3,8 @@
 include $(P)/runs.mk
 
 VALVE_OPTS := --input valve_command --output spool --f-max 50
-FLOW_OPTS := --area 12.73
+# 1000 Hz runs: zero-phase low-pass at 80 Hz before differencing (as for sdof-cart).
+FLOW_OPTS := --area 12.73 --cutoff 80
 # The frame is linear up to yield: a linear fit of the static test (Fig. 8.13).
 STIFFNESS_OPTS :=
 # Section 8.2: the mass is fitted with the damping (--fit-mass), starting from W = 9.61 kip.

@@ -4,8 +4,10 @@ include $(P)/runs.mk
 
 # Valve: fit the equivalent second-order model Eq. (A3.4) up to 50 Hz.
 VALVE_OPTS := --input valve_command --output spool --f-max 50
-# Flow: piston area A = 12.73 in^2 (Table 4.1); flow = A x velocity (Appendix 3).
-FLOW_OPTS := --area 12.73
+# Flow: piston area A = 12.73 in^2 (Table 4.1); flow = A x velocity (Appendix 3).  The runs
+# are sampled at 1000 Hz, so the displacement is low-pass filtered (zero phase) at 80 Hz,
+# about 20x the 3-5 Hz run frequency, before differencing.
+FLOW_OPTS := --area 12.73 --cutoff 80
 # Structure: the cart's precompressed springs give a bilinear static curve (Section 4.4);
 # the free-vibration fit uses the weighed 15.5 kip (Table 4.1).
 STIFFNESS_OPTS := --bilinear

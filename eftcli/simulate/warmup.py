@@ -1,0 +1,57 @@
+"""Compile the simulator's numba kernels once, at install time (``make venv`` runs this).
+
+numba caches the compiled machine code beside the source (``cache=True``), so after
+this one-off compilation every ``eft simulate`` starts in about half a second
+instead of paying the 2-3 s first compilation.  Run: ``python -m eftcli.simulate.warmup``.
+"""
+
+from __future__ import annotations
+
+import time
+
+
+def warm_up() -> float:
+    """Run two tiny simulations (with and without compensation) and return the seconds taken."""
+    import numpy as np
+
+    from ..config import from_dict
+    from ..data import Trace
+    from ..flowtable import FlowCurve
+    from . import simulate
+
+    cfg = from_dict(
+        {
+            "structure": {"mass": 0.04, "stiffness": 3.96, "damping": 0.024, "friction": 0.006},
+            "actuator": {"area": 12.73, "stroke": 10.0, "leakage": 5.5},
+            "servovalve": {
+                "flow_gain": 1003.0,
+                "gain": 0.1,
+                "delay": 0.005,
+                "pilot_flow_gain": 0.644,
+                "pilot_time_constant": 0.0014,
+                "spool_area": 0.3044,
+                "lvdt_gain": 90.91,
+                "max_stroke": 0.11,
+            },
+            "hydraulics": {"supply_pressure": 2.65},
+            "controller": {
+                "p_gain": 0.7,
+                "d_gain": 0.0002,
+                "force_conversion": 0.25,
+                "displacement_conversion": 2.0,
+            },
+            "compensation": {"velocity_sensitivity": 0.196},
+        }
+    )
+    t = np.arange(101) * 0.002
+    command = Trace(
+        0.1 * np.sin(2 * np.pi * 2 * t) * np.sin(np.pi * t / t[-1]), 0.002, "kip", name="force"
+    )
+    t0 = time.perf_counter()
+    simulate(cfg, command)
+    simulate(cfg, command, flow=FlowCurve.thesis_table_4_2(), compensation="nonlinear")
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    print(f"simulator kernels compiled and cached in {warm_up():.1f} s")
