@@ -127,12 +127,14 @@ def _walk_numbers(obj: Any, prefix: str = "") -> list[tuple[str, float]]:
     return out
 
 
-def _input_columns(v: Version, base: Path, wanted: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+def _input_columns(
+    v: Version, base: Path | None, wanted: tuple[str, ...]
+) -> dict[str, np.ndarray] | None:
     """Columns of a recorded CSV input that still has its recorded SHA-256, else None."""
     from .fileio import sha256_file
 
     for rec in v.inputs:
-        p = Path(rec.path) if Path(rec.path).is_absolute() else base / rec.path
+        p = v.resolve(rec.path, base)
         if p.suffix.lower() != ".csv" or not p.is_file() or sha256_file(p) != rec.sha256:
             continue
         try:
@@ -324,7 +326,7 @@ def _provenance_html(v: Version, stale: list[Any]) -> str:
 Figure = Callable[[Version, Path, dict[str, Any]], list[tuple[bytes, str]]]
 
 
-def _fig_valve(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_valve(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     r = v.result
@@ -344,7 +346,7 @@ def _fig_valve(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes,
     ]
 
 
-def _fig_flow(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_flow(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     t = _find_table(v, ("spool", "flow"))
@@ -364,7 +366,7 @@ def _fig_flow(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, 
     ]
 
 
-def _fig_stiffness(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_stiffness(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     k = _num(v.result.get("stiffness"))
@@ -394,7 +396,7 @@ def _fig_stiffness(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[by
     ]
 
 
-def _fig_damping(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_damping(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     for col in ("displacement", "velocity"):
@@ -421,7 +423,7 @@ def _fig_damping(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[byte
     ]
 
 
-def _fig_gain(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_gain(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     for cols in v.tables.values():
@@ -445,7 +447,7 @@ def _fig_gain(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, 
     return []
 
 
-def _fig_command(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_command(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     t = _find_table(v, ("time", "force"))
@@ -459,7 +461,7 @@ def _fig_command(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[byte
     ]
 
 
-def _fig_rehearse(v: Version, base: Path, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
+def _fig_rehearse(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
     t = _find_table(v, ("time", "command", "force"))
@@ -492,7 +494,7 @@ FIGURES: dict[str, Figure] = {
 
 
 # -- warnings ----------------------------------------------------------------------------
-def _findings(versions: dict[str, Version], base: Path) -> list[Finding]:
+def _findings(versions: dict[str, Version], base: Path | None) -> list[Finding]:
     out: list[Finding] = []
     for step, v in versions.items():
         if v.status == "failed":
@@ -568,7 +570,7 @@ def _findings(versions: dict[str, Version], base: Path) -> list[Finding]:
 
 # -- sections ----------------------------------------------------------------------------
 def _section(
-    step: str, title: str, v: Version | None, base: Path, ctx: dict[str, Any]
+    step: str, title: str, v: Version | None, base: Path | None, ctx: dict[str, Any]
 ) -> tuple[str, SectionSummary]:
     sid = _slug(step)
     if v is None or v.status == "missing":
@@ -659,7 +661,8 @@ def build_report(
     Report
     """
     versions = current_versions(store)
-    base_dir = Path(base) if base is not None else Path.cwd()
+    # None: each version's relative paths resolve against the directory it was recorded in.
+    base_dir = Path(base) if base is not None else None
     system = versions.get("system")
     ctx: dict[str, Any] = {}
     if system is not None and system.status != "missing":

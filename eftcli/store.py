@@ -143,6 +143,17 @@ class Version:
     inputs: tuple[InputRecord, ...] = ()
     outputs: tuple[InputRecord, ...] = ()
     tables: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    workdir: str = ""
+
+    def resolve(self, path: str, base: str | os.PathLike[str] | None = None) -> Path:
+        """Where a recorded file is now: absolute as recorded, else relative to ``base``,
+        or to the directory the recording command ran in (``workdir``), or to ``.``."""
+        p = Path(path)
+        if p.is_absolute():
+            return p
+        if base is not None:
+            return Path(base) / p
+        return Path(self.workdir) / p if self.workdir else p
 
     def to_dict(self, with_tables: bool = False) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -169,14 +180,12 @@ class Version:
     def stale_inputs(self, base: str | os.PathLike[str] | None = None) -> list[StaleInput]:
         """Inputs whose file now has a different SHA-256 (or is gone).
 
-        Relative paths are resolved against ``base`` (default: the working directory),
-        the directory the recording command ran in when it was run by ``make``.
+        Relative paths are resolved by :meth:`resolve` (``base``, else the directory
+        the recording command ran in).
         """
         stale = []
         for rec in self.inputs:
-            p = Path(rec.path)
-            if not p.is_absolute() and base is not None:
-                p = Path(base) / p
+            p = self.resolve(rec.path, base)
             current = sha256_file(p) if p.is_file() else "missing"
             if current != rec.sha256:
                 stale.append(StaleInput(rec.path, rec.sha256, current))
@@ -426,6 +435,8 @@ def record_result(
                         "created_utc": utc_now(),
                         "command_line": command_line,
                         "tool_version": __version__,
+                        # Relative input paths are resolved against this directory later.
+                        "workdir": os.getcwd(),
                     }
                 )
                 rg = vg.create_group("result", track_order=True)
@@ -514,6 +525,7 @@ def _read_version(sg: Any, vname: str, step: str, full: bool) -> Version:
         inputs=_read_files(vg, "inputs"),
         outputs=_read_files(vg, "outputs"),
         tables=tables,
+        workdir=str(a.get("workdir", "")),
     )
 
 

@@ -265,3 +265,19 @@ def test_cli_store_commands(camp: Path, tmp_path: Path) -> None:
     )
     res = runner.invoke(app, ["store", "ls", str(tmp_path / "absent.h5")])
     assert res.exit_code == 2
+
+
+def test_relative_inputs_resolve_against_the_recording_directory(tmp_path, monkeypatch):
+    """A report made from another directory must not call relative inputs 'gone'."""
+    from eftcli.store import current_versions, record_result
+
+    work = tmp_path / "lab"
+    work.mkdir()
+    (work / "run.csv").write_text("time,x\n0,1\n")
+    monkeypatch.chdir(work)
+    record_result(work / "c.h5", "identify/x", {"a": 1.0}, inputs=["run.csv"])
+    monkeypatch.chdir(tmp_path)
+    v = current_versions(work / "c.h5")["identify/x"]
+    assert v.stale_inputs() == []
+    (work / "run.csv").write_text("time,x\n0,2\n")
+    assert [s.path for s in v.stale_inputs()] == ["run.csv"]

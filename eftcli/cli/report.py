@@ -15,7 +15,9 @@ def report(
     ),
     out: Path = typer.Option(..., "--out", "-o", help="HTML file to write."),
     base: Path = typer.Option(
-        None, "--base", help="Directory the recorded input paths are relative to (default: here)."
+        None,
+        "--base",
+        help="Directory the recorded input paths are relative to (default: where each step ran).",
     ),
     title: str = typer.Option(
         None, "--title", help="Page title (default: from the campaign's directory)."
