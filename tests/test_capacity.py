@@ -101,4 +101,36 @@ def test_result_json(sdof_system):
     r = check_capacity(load_system(sdof_system), sweep(0.5))
     d = r.to_dict()
     json.dumps(d, allow_nan=False)
-    assert d["flow_curve"] == "linear K_v" and len(d["checks"]) == 5
+    # The five checks of Appendix 3 in its order, then no step at either end of the command
+    # (this count was 5 before the end checks were added).
+    assert d["flow_curve"] == "linear K_v" and len(d["checks"]) == 7
+    assert [c["name"] for c in d["checks"]] == [
+        "peak effective force",
+        "peak structural velocity",
+        "required spool opening",
+        "command voltage",
+        "structural damping ratio",
+        "force at command start",
+        "force at command end",
+    ]
+
+
+def test_a_step_at_either_end_of_the_command_fails(sdof_system):
+    cfg = load_system(sdof_system)
+    base = sweep(0.5)
+    assert check_capacity(cfg, base).passed  # starts and ends at exactly 0
+    for where, k in (("start", 0), ("end", -1)):
+        f = base.samples.copy()
+        f[k] = 0.05  # a 50 lb step: small against every Appendix 3 limit
+        r = check_capacity(cfg, Trace(f, base.dt, "kip"))
+        items = by_name(r)
+        assert not r.passed and r.verdict == "fail"
+        assert [i.name for i in r.items if not i.passed] == [f"force at command {where}"]
+        assert items[f"force at command {where}"].value == pytest.approx(0.05)
+        assert items[f"force at command {where}"].time == pytest.approx(float(base.times()[k]))
+    # A negative step is a step too; a rounding residue far below 1 lbf is not.
+    f = base.samples.copy()
+    f[0], f[-1] = -0.05, 1e-9
+    items = by_name(check_capacity(cfg, Trace(f, base.dt, "kip")))
+    assert not items["force at command start"].passed
+    assert items["force at command end"].passed

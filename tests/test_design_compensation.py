@@ -71,7 +71,7 @@ def test_lead_time_eq_5_6_appendix6_value():
     assert round(lead_time(cfg_with()) * 1e3, 1) == 5.6
     # The controller lead G_d/G_p shortens it (Section 5.4.1).
     with_d = cfg_with(controller__d_gain=0.0002)
-    assert lead_time(with_d) == pytest.approx(0.005 / 0.9 - 0.0002 / 0.8059, rel=1e-12)
+    assert lead_time(with_d) == pytest.approx((0.005 - 0.0002 / 0.8059) / 0.9, rel=1e-12)
     assert lead_time(cfg_with(), delay=0.0052) == pytest.approx(0.0052 / 0.9)
 
 

@@ -73,3 +73,18 @@ def test_p_gain_scales_frequency_and_bad_options():
     with pytest.raises(MissingKeyError, match="displacement_conversion"):
         flow_test_plan(from_dict(data))
     assert np.isfinite(base.to_dict()["openings"][0]["amplitude"])
+
+
+def test_openings_beyond_the_command_range_are_flagged():
+    # C_d = 2 V/in, K_s = 0.1, G_p = 1: 0.9 opening needs X = 5 in = 10 V (the limit), 0.95 more.
+    plan = flow_test_plan(from_dict(SYSTEM), openings=(0.2, 0.9, 0.95))
+    volts = [o.command_voltage for o in plan.openings]
+    assert volts == pytest.approx([2.0 * o.amplitude for o in plan.openings])
+    assert volts[1] == pytest.approx(10.0)
+    assert [o.within_range for o in plan.openings] == [True, True, False]
+    # Without a stroke only the +-10 V range limits it; a shorter stroke limits earlier.
+    data = {t: dict(v) for t, v in SYSTEM.items()}
+    data["actuator"]["stroke"] = 6.0  # half stroke 3 in: 0.6 opening needs 3.33 in
+    short = flow_test_plan(from_dict(data), openings=(0.5, 0.6))
+    assert [o.within_range for o in short.openings] == [True, False]
+    assert plan.to_dict()["openings"][2]["within_range"] is False

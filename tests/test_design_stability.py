@@ -184,3 +184,32 @@ def test_parse_range_and_errors():
     del data["servovalve"]["spool_area"]
     with pytest.raises(MissingKeyError, match="spool_area"):
         max_p_gain(from_dict(data))
+
+
+def test_d_gain_is_left_out_of_the_routh_analysis_as_in_appendix3():
+    data = {t: dict(v) for t, v in APPENDIX3.items()}
+    data["controller"]["d_gain"] = 0.0002  # 0.2 ms, Section 4.5
+    with_d = max_p_gain(from_dict(data))
+    without = max_p_gain(cfg())
+    # The P-only result (and its array and poles) does not move with G_d ...
+    assert with_d.max_p_gain == without.max_p_gain
+    assert with_d.routh_first_column == without.routh_first_column
+    d = with_d.to_dict()
+    assert d["d_gain"] == 0.0002 and d["d_gain_in_model"] is False
+    # ... while the PD controller's phase lead at the ~60 Hz mode raises the limit: with
+    # 0.2 ms the thesis's 0.8 becomes stable (Section 4.5: "0.8 was used in practice").
+    assert with_d.max_p_gain_with_d_gain > 0.8 > without.max_p_gain
+    assert without.max_p_gain_with_d_gain == pytest.approx(without.max_p_gain, rel=1e-9)
+    # Routh and roots agree on the PD model too.
+    m = LinearModel.from_config(cfg()).with_d_gain(0.0002)
+    from eftcli.design.stability import max_p_gain_roots, max_p_gain_routh
+
+    assert max_p_gain_routh(m) == pytest.approx(max_p_gain_roots(m), rel=1e-9)
+    assert with_d.max_p_gain_with_d_gain == pytest.approx(max_p_gain_roots(m), rel=1e-12)
+    # D(s) = D_0 + (G_p + G_d s) D_1: the G_d term is G_d s D_1.
+    d0, d1 = LinearModel.from_config(cfg()).polynomials()
+    np.testing.assert_allclose(
+        characteristic_polynomial(m, 0.5),
+        d0 + 0.5 * d1 + 0.0002 * np.append(d1[1:], 0.0),
+        rtol=1e-12,
+    )

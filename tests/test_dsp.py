@@ -97,7 +97,7 @@ def test_delay_option_changes_the_lead(cfg):
     p3 = DspParams.from_config(cfg, None, "linear", delay=0.003)
     p7 = DspParams.from_config(cfg, None, "linear", delay=0.007)
     assert p3.lead_time < p7.lead_time
-    assert p3.lead_time == pytest.approx(0.003 / 0.9 - 0.0002 / cfg.require("controller.p_gain"))
+    assert p3.lead_time == pytest.approx((0.003 - 0.0002 / cfg.require("controller.p_gain")) / 0.9)
 
 
 def test_none_mode_gives_zero_and_bad_inputs_raise(cfg):
@@ -110,3 +110,25 @@ def test_none_mode_gives_zero_and_bad_inputs_raise(cfg):
         DspParams.from_config(cfg, None, "linear", level=0.0)
     with pytest.raises(OptionError):
         compensation_series(p, np.zeros(5), np.ones(4), np.zeros(5), np.zeros(5))
+
+
+def test_read_only_inputs_do_not_add_a_specialisation(cfg):
+    """Read-only arrays (every Trace's samples) and writable ones share one compiled routine."""
+    from eftcli.simulate import kernel
+
+    p = DspParams.from_config(cfg, FlowCurve.thesis_table_4_2(), "nonlinear")
+    vel = np.linspace(-5.0, 5.0, 50)
+    frozen = vel.copy()
+    frozen.setflags(write=False)
+    a = compensation_series(p, np.zeros(50), vel, np.full(50, 0.1), np.zeros(50))
+    b = compensation_series(p, np.zeros(50), frozen, np.full(50, 0.1), np.zeros(50))
+    np.testing.assert_array_equal(a.compensation, b.compensation)
+    assert len(kernel.dsp_series.signatures) == 1
+
+
+def test_docstring_names_what_the_dsp_model_leaves_out():
+    """The 10-s offset averaging and the x1.02 command factor of Appendix 6 are documented."""
+    import eftcli.simulate.dsp as dsp
+
+    doc = dsp.__doc__
+    assert "10 s" in doc and "1.02" in doc and "command_gain" in doc

@@ -204,3 +204,15 @@ def test_export_refuses_overwrite_and_bad_options(tmp_path):
     assert not (tmp_path / "e").exists()
     text = (tmp_path / "d" / "eft_compensator_params.c").read_text()
     assert "linear K_v = 1003 in^3/s" in text and "SHA-256" in text
+
+
+def test_level_is_a_fraction_and_over_compensation_is_bounded(tmp_path):
+    from eftcli.config import load_system
+    from eftcli.export.compensator import MAX_LEVEL
+
+    cfg = load_system(Path(__file__).resolve().parents[1] / "pipelines/sdof-cart/system.toml")
+    for level in (100.0, 5.0, MAX_LEVEL * 1.01):  # e.g. a level given in percent
+        with pytest.raises(OptionError, match="--level"):
+            export_compensator(cfg, None, tmp_path / "d", level=level)
+        assert not (tmp_path / "d").exists()
+    export_compensator(cfg, None, tmp_path / "d", level=1.1)  # deliberate over-compensation

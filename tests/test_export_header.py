@@ -257,3 +257,100 @@ def test_listing_extracted_from_thesis(thesis):
         assert name in listing
     assert "Tl/DT" in listing and "*T/DT" not in listing
     assert listing.count("{") == listing.count("}")
+
+
+# -- tables beyond Table 4.2: Table 8.2, an identified table, 20 points; refusals -------------
+# An identified table as `eft identify flow` writes it for the sdof-cart demo: asymmetric,
+# a small non-zero flow at the null point, points beyond 0.6 extrapolated.
+IDENTIFIED = (
+    np.round(np.linspace(-1.0, 1.0, 21), 10),
+    np.array(
+        [-548.9913, -516.5978, -484.2043, -451.8108, -419.4172, -375.4602, -323.8477]
+        + [-260.7875, -187.3728, -100.7883, 0.2738, 101.9307, 186.7986, 260.2689, 319.7296]
+        + [370.9731, 411.2716, 451.5701, 491.8686, 532.1671, 572.4656]
+    ),
+)
+
+
+def _curve(name):
+    if name == "table 8.2":
+        return FlowCurve.thesis_table_8_2()
+    if name == "identified":
+        return FlowCurve(*IDENTIFIED)
+    t = FlowCurve.thesis_table_8_2()  # 20 points, none at the null position
+    s = np.linspace(-1.0, 1.0, 20)
+    return FlowCurve(s, t.flow_at(s))
+
+
+@needs_gcc
+@pytest.mark.parametrize("name", ["table 8.2", "identified", "20 points"])
+def test_appendix6_lookup_on_other_tables(tmp_path, thesis, name):
+    curve = _curve(name)
+    text = render_header(curve, cfg(), date=DATE)
+    assert f"#define MAXPTS {curve.npts}" in text
+    (tmp_path / "eft_nonlinear.h").write_text(text)
+    (tmp_path / "appendix6_routines.c").write_text(
+        routines_for_strict_build(listing_from_thesis(thesis))
+    )
+    _gcc(
+        ["-std=c99", "-Wall", "-Werror", "-I", str(tmp_path), "-o", "ll"]
+        + [str(APPENDIX6 / "lookup_lead.c"), "-lm"],
+        tmp_path,
+    )
+    q = np.concatenate(
+        [np.random.default_rng(3).uniform(curve.flow[0], curve.flow[-1] - 1e-6, 300), [0.0]]
+    )
+    stdin = "\n".join([str(q.size), *map(_c, q), "0"])
+    out = subprocess.run(
+        [str(tmp_path / "ll")], input=stdin, capture_output=True, text=True, check=True
+    )
+    vals = np.array(out.stdout.split(), float)
+    assert vals[-1] == curve.npts
+    np.testing.assert_allclose(vals[:-1], curve.spool_for(q), rtol=1e-12, atol=1e-14)
+    assert abs(vals[-2]) < 1e-3  # no spool demand at zero flow
+
+
+def test_extrapolated_points_are_named_in_the_provenance():
+    text = render_header(FlowCurve.thesis_table_8_2(), cfg(), date=DATE)
+    assert "extrapolated (not measured) at Yspool: -1, -0.9, 0.9, 1" in text
+    assert "at Yspool: none marked" in render_header(FlowCurve(*IDENTIFIED), cfg(), date=DATE)
+
+
+@pytest.mark.parametrize(
+    "spool, flow, message",
+    [
+        ([-1, -0.5, 0, 0.5, 1], [-40, -20, 30, 50, 60], "zero flow"),  # null offset: a step
+        ([-1, 0, 1], [5, 10, 20], "negative at Yspool = -1"),
+        ([-1, 0, 1], [-20, -10, -5], "positive at Yspool = 1"),
+        ([-1, 0, 1.2], [-5, 0, 5], "from -1 to 1"),
+        ([-1.0, 0, 1], [-5, 0, np.inf], "not finite"),
+    ],
+)
+def test_validation_refuses_unsafe_tables(spool, flow, message):
+    with pytest.raises(FormatError, match=message):
+        validate_table(np.array(spool, float), np.array(flow, float), "t.csv")
+
+
+@pytest.mark.parametrize("defect", ["reordered", "nan", "beyond 1", "short of 1", "null offset"])
+def test_export_header_refuses_bad_flow_files_and_writes_nothing(tmp_path, defect):
+    from eftcli.flowtable import read_flow_table
+
+    s, q = IDENTIFIED[0].copy(), IDENTIFIED[1].copy()
+    if defect == "reordered":
+        q[14], q[15] = q[15], q[14]
+    elif defect == "nan":
+        q[4] = np.nan
+    elif defect == "beyond 1":
+        s = s * 1.1
+    elif defect == "short of 1":
+        s = s * 0.9
+    else:
+        q = q + 40.0
+    csv = tmp_path / "flow.csv"
+    csv.write_text(
+        "spool,flow\n" + "".join(f"{_c(a)},{_c(b)}\n" for a, b in zip(s, q, strict=True))
+    )
+    out = tmp_path / "eft_nonlinear.h"
+    with pytest.raises(FormatError, match="flow.csv"):
+        export_header(read_flow_table(csv), cfg(), out)
+    assert not out.exists() and list(tmp_path.iterdir()) == [csv]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import typer
@@ -12,6 +13,7 @@ from .common import (
     PLOT,
     STORE,
     check_outputs,
+    command_line,
     note,
     print_table,
     record_step,
@@ -38,11 +40,17 @@ def gain(
     store: Path | None = STORE,
     force: bool = FORCE,
 ) -> None:
-    """Maximum stable controller P gain (Routh's criterion on Eq. 5.1, cross-checked by the roots)."""
+    """Maximum stable controller P gain (Routh's criterion on Eq. 5.1, cross-checked by the roots).
+
+    As in Appendix 3 the controller is its P gain alone: the D gain is not in the Routh
+    analysis (the JSON says so with ``d_gain_in_model: false``); the maximum P gain with the
+    system file's D gain is reported beside it for information.
+    """
     from ..config import load_system
-    from ..design.stability import GAIN_UNITS, design_gain, parse_range
+    from ..design.stability import GAIN_UNITS, design_gain, parse_range, sign_changes
 
     check_outputs(force, out, plot)
+    check_store(store)
     cfg = load_system(config)
     cl = None if leakage_range is None else parse_range(leakage_range)
     design = design_gain(cfg, p_gain=p_gain, leakage_range=cl)
@@ -56,12 +64,29 @@ def gain(
             ("proportional leakage C_l", r.leakage, "in^3/s/ksi"),
             ("P gain shown", r.p_gain, "-"),
             ("stable at that gain", r.stable, ""),
+            ("D gain G_d (system file; not in the model above)", r.d_gain, "s"),
+            ("max P gain with G_p + G_d s (roots, for information)", r.max_p_gain_with_d_gain, "-"),
         ],
     )
+    note(
+        "The model is the P controller alone, as in Appendix 3: the D gain is ignored by the "
+        "Routh array, the roots and the poles shown."
+    )
+    n = len(r.routh_array)
     rows = [
-        (f"s^{len(r.routh_first_column) - 1 - i}", v) for i, v in enumerate(r.routh_first_column)
+        (f"s^{n - 1 - i}", *(v if v != 0.0 or j == 0 else "" for j, v in enumerate(row)))
+        for i, row in enumerate(r.routh_array)
     ]
-    print_table(f"Routh first column at G_p = {r.p_gain:.5g}", rows, ("row", "value"))
+    width = len(r.routh_array[0])
+    print_table(
+        f"Routh array at G_p = {r.p_gain:.5g}",
+        rows,
+        ("row", "first column", *(f"column {j + 1}" for j in range(1, width))),
+    )
+    note(
+        f"Routh first column: {sign_changes(r.routh_first_column)} sign changes = "
+        "number of poles in the right half-plane"
+    )
     seen = set()
     pole_rows = []
     for p in r.poles:
@@ -124,6 +149,7 @@ def flow_test(
     from ..errors import OptionError
 
     check_outputs(force, out)
+    check_store(store)
     try:
         targets = [float(v) for v in openings.split(",") if v.strip()]
     except ValueError:
@@ -153,6 +179,8 @@ def flow_test(
                 o.amplitude,
                 "-" if o.stroke_fraction is None else o.stroke_fraction,
                 o.piston_amplitude,
+                o.command_voltage,
+                "yes" if o.within_range else "NO",
             )
             for o in plan.openings
         ],
@@ -161,8 +189,17 @@ def flow_test(
             "command amplitude (in)",
             "of half stroke (-)",
             "piston amplitude (in)",
+            "command (V)",
+            "within +-10 V and stroke",
         ),
     )
+    beyond = [o.spool_opening for o in plan.openings if not o.within_range]
+    if beyond:
+        note(
+            "warning: openings "
+            + ", ".join(f"{x:g}" for x in beyond)
+            + " need a command beyond +-10 V or the half stroke: not reachable with this plan"
+        )
     result = plan.to_dict()
     write_result(out, result, force)
     record_step(
@@ -195,6 +232,7 @@ def compensation(
     from ..design.compensation import COMPENSATION_UNITS, design_compensation
 
     check_outputs(force, out)
+    check_store(store)
     cfg = load_system(config)
     d = design_compensation(cfg, delay=delay)
     c_cur, c_in, c_out = d.lead_coefficients
@@ -254,6 +292,8 @@ def check(
     from .main import EXIT_LIMIT
 
     check_outputs(force, out)
+    check_store(store)
+    step = None if store is None else check_step(command_file)
     cfg = load_system(config)
     command = read_command(command_file)
     curve = None if flow is None else read_flow_table(flow)
@@ -280,16 +320,48 @@ def check(
     note(f"verdict: {result.verdict}")
     data = result.to_dict()
     write_result(out, data, force)
-    inputs = [command_file, config] + ([flow] if flow is not None else [])
-    record_step(
-        store,
-        "check",
-        data,
-        {"actuator_capacity": "kip", "flow_capacity": "in^3/s", "peak_displacement": "in"},
-        inputs,
-    )
+    if store is not None:
+        # One step per command, as the pipeline records it: check/<command file stem>.
+        from ..store import record_result
+
+        where = record_result(
+            store,
+            step,
+            data,
+            units=CHECK_UNITS,
+            inputs=[str(p) for p in (command_file, config, flow) if p is not None],
+            outputs=[out] if out is not None else [],
+            command_line=command_line(),
+            status="ok" if result.passed else "failed",
+        )
+        note(f"recorded in {store}:{where}")
     if not result.passed:
         raise typer.Exit(EXIT_LIMIT)
+
+
+def check_store(store: Path | None) -> None:
+    """Refuse, before any work, a ``--store`` campaign file in a directory that does not exist."""
+    from ..errors import InputFileError
+
+    if store is not None and not store.parent.is_dir():
+        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
+
+
+#: Units of the scalar keys of the ``eft check`` result.
+CHECK_UNITS = {"actuator_capacity": "kip", "flow_capacity": "in^3/s", "peak_displacement": "in"}
+
+
+def check_step(command_file: Path) -> str:
+    """Campaign step of a capacity check: ``check/<command file stem>`` (as in the pipelines)."""
+    from ..errors import OptionError
+
+    stem = command_file.stem
+    if not re.match(r"^[A-Za-z0-9_.-]+$", stem) or re.match(r"^v\d{3,}$", stem):
+        raise OptionError(
+            f"--store: command file name {command_file.name!r} cannot name a campaign step "
+            "check/<stem> (use letters, digits, '_', '-', '.'; not a version name like v001)"
+        )
+    return f"check/{stem}"
 
 
 def register(app: typer.Typer) -> None:

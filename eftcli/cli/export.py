@@ -80,7 +80,11 @@ def compensator(
         "--beyond",
         help="Beyond the flow table: clamp (hold +-1) or extrapolate; both counted.",
     ),
-    level: float = typer.Option(1.0, "--level", help="Compensation level (fraction; 1 = full)."),
+    level: float = typer.Option(
+        1.0,
+        "--level",
+        help="Compensation level (fraction; 1 = full; above 1 over-compensates; at most 1.5).",
+    ),
     offset_time: float = typer.Option(
         10.0, "--offset-time", help="Initial offset averaging time (s); 10 s in Section 6.4."
     ),

@@ -13,7 +13,14 @@ For an effective-force command F(t) (kip) and a system file:
    required opening already combines force and velocity at every instant, so it is checked
    over the whole record;
 4. the command voltage C_F |F| against the +-10 V of the signal path;
-5. the structural damping ratio against the 2% minimum of Section 8.5.2.
+5. the structural damping ratio against the 2% minimum of Section 8.5.2;
+6. the force at the first and at the last sample of the command against
+   :data:`MAX_END_FORCE`: a command that does not start at zero is a step the actuator
+   must follow at once (the controller is switched to the command from rest), and one
+   that does not end at zero leaves a step when the signal generator drops back to 0 V.
+   A step excites the lightly damped servovalve mode (Section 5.1.2) and, in force
+   control, slams the structure; the commands ``eft make-command`` writes are tapered to
+   exactly 0 at both ends (Section 6.1.2 plays the file sample by sample).
 
 A limit exceeded is a verdict, not an error: :class:`CapacityCheck.passed` is False and the
 command line exits with code 1.  Bad input raises :class:`~eftcli.errors.EftError`.
@@ -39,6 +46,10 @@ VELOCITY_FRACTION = 0.8
 MAX_SPOOL_OPENING = 0.6
 MAX_COMMAND_VOLTAGE = 10.0  # V
 MIN_DAMPING_RATIO = 0.02
+#: Largest |force| allowed at the first and last sample of a command, kip (1 lbf: a sixth of
+#: the cart's 6 lb friction, Section 4.4, and about one count of a 16-bit +-10 V converter
+#: at C_F = 0.25 V/kip).
+MAX_END_FORCE = 0.001
 
 
 @dataclass(frozen=True)
@@ -107,7 +118,8 @@ class CapacityCheck:
     Attributes
     ----------
     items : tuple of CheckItem
-        The five checks in the order of Appendix 3.
+        The five checks in the order of Appendix 3, then the force at the command's first
+        and last sample (no step at either end).
     actuator_capacity : float
         kip.
     flow_capacity : float
@@ -256,6 +268,24 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
             None,
             "at least 2% of critical for a stable EFT test, Section 8.5.2 and Appendix 3",
         ),
+        CheckItem(
+            "force at command start",
+            float(abs(f[0])),
+            MAX_END_FORCE,
+            "kip",
+            "max",
+            float(t[0]),
+            "a command must start at 0: a nonzero first sample is a step the actuator must follow",
+        ),
+        CheckItem(
+            "force at command end",
+            float(abs(f[-1])),
+            MAX_END_FORCE,
+            "kip",
+            "max",
+            float(t[-1]),
+            "a command must end at 0: the signal generator returns to 0 V after the last sample",
+        ),
     )
     xv.setflags(write=False)
     return CapacityCheck(
@@ -268,4 +298,4 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
     )
 
 
-__all__ = ["CapacityCheck", "CheckItem", "check_capacity", "required_spool"]
+__all__ = ["MAX_END_FORCE", "CapacityCheck", "CheckItem", "check_capacity", "required_spool"]

@@ -75,12 +75,14 @@ def controller_lead(cfg: SystemConfig) -> float:
 
 
 def lead_time(cfg: SystemConfig, delay: float | None = None) -> float:
-    """Lead time of the phase-lead network, s: T_ld = T_d / (1 - alpha) - G_d / G_p.
+    """Lead time of the phase-lead network, s: T_ld = (T_d - G_d / G_p) / (1 - alpha).
 
-    Eq. (5.6) gives T_ld = T_d / (1 - alpha) for a servovalve delay T_d; Section 5.4.1
-    reduces it by the lead the PD controller already provides, G_d / G_p.  (With
-    T_d = 5 ms, alpha = 0.1 and G_d = 0 this is the 5.6 ms of Appendix 6,
-    ``Tl = Tl_DEF/(1-ALPHA)``.)
+    Eq. (5.6) gives T_ld = T_d / (1 - alpha) for a delay T_d to compensate.  The PD
+    controller already leads by G_d / G_p (Section 5.4.1), so the delay left to
+    compensate is T_d - G_d / G_p; at low frequency the network's lead
+    (1 - alpha) T_ld then balances exactly that.  This is how Section 8.4 uses it:
+    5.2 ms servovalve delay less the 0.2 ms controller lead = 5.0 ms, and
+    T_ld = 5.0 / 0.9 = 5.6 ms (Table 4.1; Appendix 6 ``Tl = Tl_DEF/(1-ALPHA)``).
 
     Parameters
     ----------
@@ -101,10 +103,10 @@ def lead_time(cfg: SystemConfig, delay: float | None = None) -> float:
     alpha = cfg.require("compensation.alpha", _PURPOSE)
     if not alpha < 1:
         raise ConfigError(f"{cfg.source}: [compensation] alpha must be below 1, got {alpha:g}")
-    t_ld = t_d / (1.0 - alpha) - controller_lead(cfg)
+    t_ld = (t_d - controller_lead(cfg)) / (1.0 - alpha)
     if t_ld <= 0:
         raise ConfigError(
-            f"{cfg.source}: lead time T_ld = T_d/(1-alpha) - G_d/G_p = {t_ld:g} s is not positive; "
+            f"{cfg.source}: lead time T_ld = (T_d - G_d/G_p)/(1-alpha) = {t_ld:g} s is not positive; "
             "[controller] d_gain is too large for [servovalve] delay"
         )
     return t_ld

@@ -16,6 +16,10 @@ i.e. w = (0.9 / sqrt(1 - 0.81)) C_d G_p K_s K_v / A.  With the initial flow gain
 
 At that frequency the spool opening is x_v = K_s G_p (0.9 C_d X) for a displacement
 amplitude X, so the amplitude that reaches a target opening is X = x_v / (0.9 C_d G_p K_s).
+Each amplitude is checked against the +-10 V command range (C_d X) and the half stroke:
+with C_d = 2 V/in and K_s = 0.1 an opening of 0.9 already needs the full 10 V (5 in), so
+larger openings cannot be reached this way (the thesis measured up to 0.8 and extrapolated
+beyond, Table A3.1).
 
 Units: in, in^2, in^3/s, V, Hz.
 """
@@ -30,6 +34,8 @@ from ..config import SystemConfig
 from ..errors import OptionError
 
 _PURPOSE = "the flow-test plan (eft design flow-test)"
+#: Signal range of the displacement command, V.
+MAX_COMMAND_VOLTAGE = 10.0
 
 
 def error_ratio(area: float, loop_gain: float, frequency_hz: float) -> float:
@@ -70,12 +76,19 @@ class Opening:
     piston_amplitude : float
         Amplitude of the piston motion, sqrt(1 - ratio^2) X (the linear model's
         |1 - G_eu|), in.
+    command_voltage : float
+        Peak displacement command C_d X, V.
+    within_range : bool
+        True when the command fits the +-10 V signal range and (with a stroke) the half
+        stroke; a test that does not cannot be run as planned.
     """
 
     spool_opening: float
     amplitude: float
     stroke_fraction: float | None
     piston_amplitude: float
+    command_voltage: float
+    within_range: bool
 
 
 @dataclass(frozen=True)
@@ -135,6 +148,8 @@ class FlowTestPlan:
                     "amplitude": o.amplitude,
                     "stroke_fraction": o.stroke_fraction,
                     "piston_amplitude": o.piston_amplitude,
+                    "command_voltage": o.command_voltage,
+                    "within_range": o.within_range,
                 }
                 for o in self.openings
             ],
@@ -196,12 +211,18 @@ def flow_test_plan(
     rows = []
     for x in openings:
         amp = x / (ratio * c_d * p_gain * k_s)
+        volts = c_d * amp
+        fits = volts <= MAX_COMMAND_VOLTAGE * (1 + 1e-9) and (
+            stroke is None or amp <= 0.5 * stroke * (1 + 1e-9)
+        )
         rows.append(
             Opening(
                 spool_opening=float(x),
                 amplitude=amp,
                 stroke_fraction=None if stroke is None else amp / (0.5 * stroke),
                 piston_amplitude=math.sqrt(1 - ratio * ratio) * amp,
+                command_voltage=volts,
+                within_range=fits,
             )
         )
     return FlowTestPlan(f_init, f_sec, k_v, k_sec, p_gain, c_d, k_s, a, ratio, tuple(rows))

@@ -6,7 +6,13 @@ Eq. (5.1); its denominator is the 5th-order characteristic polynomial
     D(s) = [A^2 s + (K_a s + C_l)(m s^2 + c s + k)] (tau A_v s^2 + A_v s + K_3 K_vp) x_vmax
            + A K_v C_F K_vp G_p (m s^2 + c s + k),                          Eq. (5.1)
 
-which is linear in G_p: D(s) = D_0(s) + G_p D_1(s).  The maximum stable gain is where the
+which is linear in G_p: D(s) = D_0(s) + G_p D_1(s).
+
+The controller enters as its proportional gain only: the derivative gain G_d is left out
+of D(s), as in the Appendix 3 analysis that gives Eq. (4.9), so :attr:`GainResult.max_p_gain`
+is the thesis's quantity.  Because a D gain adds phase lead at the ~60 Hz servovalve mode,
+:attr:`GainResult.max_p_gain_with_d_gain` repeats the roots analysis with the PD controller
+G_p + G_d s of the system file (D(s) = D_0(s) + (G_p + G_d s) D_1(s)), for information.  The maximum stable gain is where the
 first column of the Routh array (Section 2.3.3) first loses its sign as G_p grows; it is
 cross-checked against the roots of D(s) (the gain at which the largest real part crosses
 zero).  :func:`leakage_curve` repeats this over the proportional leakage C_l (Fig. 7.2).
@@ -49,7 +55,8 @@ class LinearModel:
     Attributes (units): m kip*s^2/in, c kip*s/in, k kip/in, area in^2, compressibility
     in^3/ksi, leakage in^3/s/ksi, flow_gain in^3/s, pilot_flow_gain in^3/s/V,
     pilot_time_constant s, spool_area in^2, lvdt_gain V/in, max_stroke in,
-    force_conversion V/kip.
+    force_conversion V/kip, d_gain s.  ``d_gain`` is 0 (ignored, as in Appendix 3) unless
+    set explicitly with :meth:`with_d_gain`.
     """
 
     mass: float
@@ -65,6 +72,7 @@ class LinearModel:
     lvdt_gain: float
     max_stroke: float
     force_conversion: float
+    d_gain: float = 0.0
 
     @classmethod
     def from_config(cls, cfg: SystemConfig, leakage: float | None = None) -> LinearModel:
@@ -76,6 +84,14 @@ class LinearModel:
                 raise OptionError(f"leakage must be non-negative, got {leakage!r} in^3/s/ksi")
             model = cls(*vals[:5], float(leakage), *vals[6:])
         return model
+
+    def with_d_gain(self, d_gain: float) -> LinearModel:
+        """The same model with the PD controller G_p + G_d s (``d_gain`` = G_d, s)."""
+        from dataclasses import replace
+
+        if not (math.isfinite(d_gain) and d_gain >= 0):
+            raise OptionError(f"D gain must be non-negative, got {d_gain!r} s")
+        return replace(self, d_gain=float(d_gain))
 
     def polynomials(self) -> tuple[np.ndarray, np.ndarray]:
         """(D_0, D_1), coefficients highest power first, with D(s) = D_0(s) + G_p D_1(s)."""
@@ -92,6 +108,9 @@ class LinearModel:
         )
         d0 = np.polymul(act, valve)
         d1 = self.area * self.flow_gain * self.force_conversion * self.pilot_flow_gain * struct
+        if self.d_gain:
+            # PD controller: (G_p + G_d s) D_1(s) = G_p D_1(s) + G_d s D_1(s).
+            d0 = np.polyadd(d0, self.d_gain * np.polymul([1.0, 0.0], d1))
         d1 = np.concatenate([np.zeros(d0.size - d1.size), d1])
         return d0, d1
 
@@ -237,6 +256,11 @@ class GainResult:
         Proportional leakage C_l used, in^3/s/ksi.
     crossing_frequency_hz : float
         Frequency of the pole pair that crosses the imaginary axis at ``max_p_gain``, Hz.
+    d_gain : float
+        The system file's controller D gain G_d, s.  It is NOT part of the model behind
+        ``max_p_gain``, the Routh array or the poles (as in Appendix 3).
+    max_p_gain_with_d_gain : float
+        Maximum stable G_p with the PD controller G_p + G_d s (roots), for information, -.
     """
 
     max_p_gain: float
@@ -249,6 +273,8 @@ class GainResult:
     stable: bool
     leakage: float
     crossing_frequency_hz: float
+    d_gain: float
+    max_p_gain_with_d_gain: float
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dictionary with the keys of the issue (poles as [real, imag] pairs, rad/s)."""
@@ -259,6 +285,9 @@ class GainResult:
             "stable": self.stable,
             "leakage": self.leakage,
             "crossing_frequency_hz": self.crossing_frequency_hz,
+            "d_gain": self.d_gain,
+            "d_gain_in_model": False,
+            "max_p_gain_with_d_gain": self.max_p_gain_with_d_gain,
             "coefficients": list(self.coefficients),
             "routh_first_column": list(self.routh_first_column),
             "routh_array": [list(r) for r in self.routh_array],
@@ -275,6 +304,8 @@ GAIN_UNITS = {
     "p_gain": "-",
     "leakage": "in^3/s/ksi",
     "crossing_frequency_hz": "Hz",
+    "d_gain": "s",
+    "max_p_gain_with_d_gain": "-",
     "poles": "rad/s",
     "pole_frequency_hz": "Hz",
     "pole_damping_ratio": "-",
@@ -311,10 +342,25 @@ def max_p_gain_roots(model: LinearModel, upper: float = 1e4) -> float:
     return float(brentq(lambda g: _max_real(model, g), br[0], br[1], xtol=1e-14, rtol=1e-13))
 
 
+def _checked_max_gain(model: LinearModel) -> float:
+    """Routh's maximum gain, refused when the roots put the crossing elsewhere (> 1e-6)."""
+    g_routh = max_p_gain_routh(model)
+    g_roots = max_p_gain_roots(model)
+    if abs(g_routh - g_roots) > 1e-6 * g_roots:
+        raise ConvergenceError(
+            f"Routh criterion gives G_p = {g_routh:.8g} but the roots cross at {g_roots:.8g}"
+        )
+    return g_routh
+
+
 def max_p_gain(
     cfg: SystemConfig, p_gain: float | None = None, leakage: float | None = None
 ) -> GainResult:
     """Maximum stable controller P gain of the system file (Section 4.5, Appendix 3).
+
+    As in Appendix 3 the controller is the P gain alone: ``controller.d_gain`` is ignored by
+    the Routh analysis, the roots cross-check, the array and the poles.  Only
+    ``max_p_gain_with_d_gain`` includes it (roots of D_0 + (G_p + G_d s) D_1).
 
     Parameters
     ----------
@@ -337,12 +383,8 @@ def max_p_gain(
         roots are then right and the Routh construction wrong.
     """
     model = LinearModel.from_config(cfg, leakage)
-    g_routh = max_p_gain_routh(model)
+    g_routh = _checked_max_gain(model)
     g_roots = max_p_gain_roots(model)
-    if abs(g_routh - g_roots) > 1e-6 * g_roots:
-        raise ConvergenceError(
-            f"Routh criterion gives G_p = {g_routh:.8g} but the roots cross at {g_roots:.8g}"
-        )
     if p_gain is None:
         p_gain = cfg.optional("controller.p_gain")
         if p_gain is None:
@@ -354,6 +396,8 @@ def max_p_gain(
     pl = poles(model, p_gain)
     at_limit = np.roots(characteristic_polynomial(model, g_roots))
     crossing = at_limit[np.argmax(at_limit.real)]
+    g_d = cfg.require("controller.d_gain", _PURPOSE)
+    g_with_d = max_p_gain_roots(model.with_d_gain(g_d)) if g_d > 0 else g_roots
     return GainResult(
         max_p_gain=g_routh,
         max_p_gain_roots=g_roots,
@@ -365,6 +409,8 @@ def max_p_gain(
         stable=all(p.real < 0 for p in pl),
         leakage=model.leakage,
         crossing_frequency_hz=float(abs(crossing) / (2 * math.pi)),
+        d_gain=float(g_d),
+        max_p_gain_with_d_gain=float(g_with_d),
     )
 
 
@@ -395,7 +441,7 @@ def leakage_curve(cfg: SystemConfig, leakage: np.ndarray) -> LeakageCurve:
         raise OptionError(
             "leakage values must be a non-empty list of non-negative numbers (in^3/s/ksi)"
         )
-    gains = np.array([max_p_gain(cfg, p_gain=0.0, leakage=float(c)).max_p_gain for c in cl])
+    gains = np.array([_checked_max_gain(LinearModel.from_config(cfg, float(c))) for c in cl])
     return LeakageCurve(cl, gains)
 
 

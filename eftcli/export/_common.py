@@ -44,6 +44,13 @@ def utc_now() -> str:
     return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
+#: Largest spool opening (fraction) the table's inverse may give at zero flow.  At rest the
+#: compensation requests this opening, so it appears as a step when the DSP switches the
+#: compensation on (Section 6.4, after the offset averaging); 1% of full opening is about
+#: 10 in^3/s for the thesis valve, ten times the scatter of the identified null point.
+MAX_NULL_SPOOL = 0.01
+
+
 def validate_table(
     spool: np.ndarray, flow: np.ndarray, source: str, npts: int | None = None
 ) -> None:
@@ -51,7 +58,9 @@ def validate_table(
 
     Checks: equal lengths and at least 3 points (and ``npts`` when given, the MAXPTS to be
     written), every value finite, Xflow (flow, in^3/s) strictly increasing, Yspool (spool,
-    fraction) strictly increasing from exactly -1 to exactly 1.
+    fraction) strictly increasing from exactly -1 to exactly 1, the flow negative at -1 and
+    positive at 1, and the inverse at zero flow within :data:`MAX_NULL_SPOOL` of 0 (no step
+    when the compensation is switched on at rest).
 
     Raises
     ------
@@ -79,3 +88,15 @@ def validate_table(
             )
     if s[0] != -1.0 or s[-1] != 1.0:
         raise FormatError(f"{source}: Yspool must run from -1 to 1, got {s[0]:g} to {s[-1]:g}")
+    if not (q[0] < 0.0 < q[-1]):
+        raise FormatError(
+            f"{source}: Xflow must be negative at Yspool = -1 and positive at Yspool = 1, "
+            f"got {q[0]:g} and {q[-1]:g} in^3/s"
+        )
+    null = float(np.interp(0.0, q, s))
+    if abs(null) > MAX_NULL_SPOOL:
+        raise FormatError(
+            f"{source}: the table's inverse gives a spool opening of {null:.4g} at zero flow "
+            f"(limit +-{MAX_NULL_SPOOL:g}): the compensation would step to it when it is switched "
+            "on at rest; a no-load flow curve passes through Q(0) = 0"
+        )

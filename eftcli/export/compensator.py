@@ -31,6 +31,10 @@ _PURPOSE = "the C compensator (eft export compensator)"
 MODES = {"none": 0, "linear": 1, "nonlinear": 2}
 BEYOND = {"clamp": 0, "extrapolate": 1}
 MAXPTS = 64
+#: Largest compensation level accepted, fraction.  Over-compensation contaminates the command
+#: at the structure's resonance and can make the test unstable (Sections 5.4.2, 6.6.2); 1.5 leaves
+#: room for deliberate over-compensation studies and refuses a level given in percent.
+MAX_LEVEL = 1.5
 FILES = ("eft_compensator.h", "eft_compensator.c", "eft_compensator_params.c")
 
 
@@ -109,6 +113,11 @@ def compensator_values(
     ):
         if not (math.isfinite(v) and v > 0):
             raise OptionError(f"{name} must be positive, got {v!r}")
+    if level > MAX_LEVEL:
+        raise OptionError(
+            f"--level {level:g}: the level is a fraction (1 = full compensation), at most "
+            f"{MAX_LEVEL:g}; over-compensation can make the test unstable (Section 6.6.2)"
+        )
     if not (math.isfinite(offset_time) and offset_time >= 0):
         raise OptionError(f"--offset-time must be non-negative, got {offset_time!r} s")
     k_v = cfg.require("servovalve.flow_gain", _PURPOSE)

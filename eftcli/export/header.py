@@ -6,7 +6,7 @@ A drop-in replacement for the thesis's header: the same names and types (``DT``,
 table and the system file, and a comment block recording its provenance.
 
 ``Tl_DEF`` is written so that the listing's ``Tl = Tl_DEF/(1-ALPHA)`` is this tool's lead
-time T_ld = T_d/(1 - alpha) - G_d/G_p (Eq. 5.6, Section 5.4.1): Tl_DEF = (1 - alpha) T_ld.
+time T_ld = (T_d - G_d/G_p)/(1 - alpha) (Eq. 5.6, Section 5.4.1): Tl_DEF = (1 - alpha) T_ld.
 """
 
 from __future__ import annotations
@@ -76,6 +76,7 @@ def header_values(
     return {
         "flow_source": src,
         "flow_sha256": curve.provenance.sha256 or "(generated in memory)",
+        "extrapolated": extrapolated_points(curve),
         "config_source": cfg.source,
         "config_sha256": cfg.sha256 or "(generated in memory)",
         "version": __version__,
@@ -97,6 +98,14 @@ def header_values(
         "xflow": c_array(curve.flow, indent=24),
         "yspool": c_array(curve.spool, indent=25),
     }
+
+
+def extrapolated_points(curve: FlowCurve) -> str:
+    """The spool openings of the table's extrapolated points, for the provenance comment."""
+    ext = curve.extrapolated
+    if ext.size != curve.npts or not ext.any():
+        return "none marked"
+    return ", ".join(f"{v:g}" for v in curve.spool[ext])
 
 
 def render_header(curve: FlowCurve, cfg: SystemConfig, date: str | None = None) -> str:

@@ -28,8 +28,9 @@ def plot_gain(design, path: str | os.PathLike[str], overwrite: bool = False) -> 
     if curve is not None:
         ax = axes[0]
         ax.plot(curve.leakage, curve.max_p_gain, "k-o", ms=3)
-        ax.axvline(result.leakage, color="0.5", ls="--", lw=0.8)
-        ax.axhline(result.p_gain, color="0.5", ls=":", lw=0.8)
+        ax.axvline(result.leakage, color="0.5", ls="--", lw=0.8, label=f"C_l = {result.leakage:g}")
+        ax.axhline(result.p_gain, color="0.5", ls=":", lw=0.8, label=f"G_p = {result.p_gain:.4g}")
+        ax.legend(fontsize=8, loc="upper left")
         ax.set_xlabel("proportional leakage C_l (in^3/s/ksi)")
         ax.set_ylabel("maximum controller P gain G_p (-)")
         ax.set_title("Maximum P gain vs leakage (Fig. 7.2)")
@@ -37,12 +38,26 @@ def plot_gain(design, path: str | os.PathLike[str], overwrite: bool = False) -> 
     ax = axes[-1]
     re = np.array([p.real for p in result.poles])
     im = np.array([p.imag for p in result.poles])
-    ax.plot(re, im, "kx", ms=7)
+    rhp = re >= 0
+    ax.plot(re[~rhp], im[~rhp], "kx", ms=7, label="left half-plane")
+    if np.any(rhp):
+        ax.plot(re[rhp], im[rhp], "rx", ms=9, mew=2, label="right half-plane (unstable)")
+    for x, y, pole in zip(re, im, result.poles, strict=True):
+        if y > 0:
+            ax.annotate(
+                f"{pole.frequency_hz:.1f} Hz",
+                (x, y),
+                textcoords="offset points",
+                xytext=(-8, 6),
+                ha="right",
+                fontsize=8,
+            )
     ax.axvline(0.0, color="0.5", lw=0.8)
+    ax.legend(fontsize=8, loc="lower left")
     ax.set_xlabel("real part (rad/s)")
     ax.set_ylabel("imaginary part (rad/s)")
     ax.set_title(
-        f"Poles at G_p = {result.p_gain:.4g} ({'stable' if result.stable else 'unstable'})"
+        f"Poles at G_p = {result.p_gain:.4g}, P only ({'stable' if result.stable else 'unstable'})"
     )
     ax.grid(True, lw=0.3)
     return save_figure(fig, path, overwrite)

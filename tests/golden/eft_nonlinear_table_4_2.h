@@ -7,6 +7,7 @@
 * PROVENANCE
 *   flow table   : thesis Table 4.2
 *   flow SHA-256 : (generated in memory)
+*   flow table extrapolated (not measured) at Yspool: -1, -0.9, 0.9, 1
 *   system file  : memory
 *   system SHA-256: (generated in memory)
 *   tool         : eftcli 0.1.0
@@ -18,7 +19,7 @@
 *
 * Tl_DEF is the delay whose lead the listing applies: the listing sets
 *   Tl = Tl_DEF/(1-ALPHA) (Eq. 5.6), so Tl_DEF = (1-ALPHA) T_ld with
-*   T_ld = T_d/(1-alpha) - G_d/G_p = 0.00530738580744785 s (T_d = 0.005 s, G_d/G_p = 0.0002481697481077057 s).
+*   T_ld = (T_d - G_d/G_p)/(1-alpha) = 0.005279811390991439 s (T_d = 0.005 s, G_d/G_p = 0.0002481697481077057 s).
 * The listing's lead_coefficients_transferfunction() uses an undefined T; read it as Tl.
 *****************************************************************************/
 #define DT 0.0005 /* 0.5 ms DSP sample period */
@@ -31,7 +32,7 @@ double Out_prev; /* previous output for phase lead */
 double In_cur, Out_cur; /* current input and output for phase lead */
 double C_in, C_out, C_cur; /* coefficients used in phase lead */
 
-#define Tl_DEF 0.004776647226703065 /* leading time, s */
+#define Tl_DEF 0.004751830251892295 /* leading time, s */
 #define ALPHA 0.1 /* leading coef. */
 volatile double Tl; /* leading time and coef. */
 double Kfix; /* Fixed feedforward gain */
