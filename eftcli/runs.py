@@ -15,8 +15,13 @@ Checks (each a one-line error naming the file, and the line or sample):
 duplicated or decreasing times, gaps (a step > 1.5 x the median step), irregular
 sampling (a step differing from the median by more than 1 %), missing values
 (NaN; ``drop_nan=True`` trims incomplete rows at the start and end of the run only,
-because dropping interior rows would open a gap), and runs shorter than
+because dropping interior rows would open a gap; how many, and which lines, is recorded
+in the provenance history), and runs shorter than
 ``min_samples``.
+
+Units: a channel whose file declares a unit (header or ``units`` attribute) other than
+the one the analysis expects (``units={"displacement": "in"}``) is an error naming the
+column, unless ``scale`` converts it; a declared time unit other than s is an error.
 
 ``scale={"spool": 0.1}`` multiplies a channel after reading, e.g. to turn volts into
 units (spool LVDT: 10 V = 100 % opening, so 0.1 per V); each scaling is recorded in
@@ -57,6 +62,46 @@ DEFAULT_UNITS: dict[str, str] = {
 STEP_TOLERANCE = 0.01
 #: A step longer than this many median steps is reported as a gap.
 GAP_FACTOR = 1.5
+
+#: Other spellings of the project's units accepted in headers and ``units`` attributes.
+_UNIT_SPELLINGS = {
+    "inch": "in",
+    "inches": "in",
+    "kips": "kip",
+    "in/sec": "in/s",
+    "volt": "v",
+    "volts": "v",
+    "sec": "s",
+    "-": "fraction",
+}
+
+
+def _canonical_unit(unit: str) -> str:
+    u = unit.strip().lower()
+    return _UNIT_SPELLINGS.get(u, u)
+
+
+def _check_units(
+    path: Path,
+    declared: Mapping[str, str],
+    expected: Mapping[str, str],
+    scaled: Iterable[str],
+    time: str | None,
+) -> None:
+    """Refuse a channel whose recorded unit (header or ``units`` attribute) is not the one
+    the analysis expects, unless ``--scale`` converts it; the time must be in s."""
+    t_unit = None if time is None else declared.get(time)
+    if t_unit is not None and _canonical_unit(t_unit) != "s":
+        raise FormatError(f"{path}: time column {time!r} is in {t_unit!r}; it must be in s")
+    for name, unit in expected.items():
+        got = declared.get(name)
+        if got is None or name in scaled or _canonical_unit(got) == _canonical_unit(unit):
+            continue
+        raise FormatError(
+            f"{path}: column {name!r} is recorded in {got!r}, the analysis needs {unit!r}; "
+            f"convert it with --scale {name}=FACTOR ({unit} per {got})"
+        )
+
 
 _UNIT_IN_HEADER = re.compile(r"^\s*(?P<name>[^\[\(]+?)\s*[\[\(](?P<unit>[^\]\)]*)[\]\)]\s*$")
 
@@ -209,6 +254,14 @@ def _check_time(path: Path, t: np.ndarray, where: Callable[[int], str]) -> tuple
     return float(t[0]), dt_fit
 
 
+def _span(where: Callable[[int], str], lo: int, hi: int) -> str:
+    """`` (line 2 to 5)`` for rows ``lo..hi-1``; empty when there are none."""
+    if hi <= lo:
+        return ""
+    last = where(hi - 1).rsplit(" ", 1)[-1]
+    return f" ({where(lo)})" if hi - lo == 1 else f" ({where(lo)} to {last})"
+
+
 def read_run(
     path: str | os.PathLike[str],
     *,
@@ -217,6 +270,7 @@ def read_run(
     drop_nan: bool = False,
     min_samples: int = 16,
     require: Iterable[str] = (),
+    units: Mapping[str, str] | None = None,
 ) -> Run:
     """Read a recorded lab run.
 
@@ -236,6 +290,10 @@ def read_run(
         Fewest samples accepted.
     require : iterable of str
         Channels that must be present (checked here so the error names the file).
+    units : mapping, optional
+        ``{channel: unit}`` the analysis expects (e.g. ``{"displacement": "in"}``): a
+        channel whose file declares another unit is an error unless ``scale`` converts
+        it (a scaled channel takes the expected unit).  A declared time unit must be s.
 
     Returns
     -------
@@ -255,12 +313,13 @@ def read_run(
     """
     p = check_input(path)
     sha = sha256_file(p)
+    expected = dict(units or {})
     is_hdf5 = p.suffix.lower() in (".h5", ".hdf5")
     if is_hdf5:
-        columns, units, dt_attr = _read_hdf5(p, time)
+        columns, declared, dt_attr = _read_hdf5(p, time)
         line_no = None
     else:
-        columns, units, line_no = _read_csv(p)
+        columns, declared, line_no = _read_csv(p)
         dt_attr = None
         if time not in columns:
             raise FormatError(
@@ -269,6 +328,9 @@ def read_run(
     lengths = {a.size for a in columns.values()}
     if len(lengths) != 1:
         raise FormatError(f"{p}: datasets have different lengths {sorted(lengths)}")
+    if time in (scale or {}):
+        raise OptionError(f"--scale {time}=...: the time column {time!r} (s) cannot be scaled")
+    _check_units(p, declared, expected, list(scale or {}), time)
 
     def where(k: int) -> str:
         return f"line {line_no[k]}" if line_no is not None else f"sample {k}"
@@ -281,7 +343,12 @@ def read_run(
         good = np.flatnonzero(finite)
         if drop_nan and good.size:
             lo, hi = int(good[0]), int(good[-1]) + 1
-            history.append(f"dropped {stacked.shape[0] - (hi - lo)} incomplete row(s) at the ends")
+            n_end = stacked.shape[0] - hi
+            history.append(
+                f"--drop-nan: dropped {lo + n_end} incomplete row(s) of {stacked.shape[0]}: "
+                f"{lo} at the start{_span(where, 0, lo)}, {n_end} at the end"
+                f"{_span(where, hi, stacked.shape[0])}"
+            )
             stacked = stacked[lo:hi]
             if line_no is not None:
                 line_no = line_no[lo:hi]
@@ -294,7 +361,8 @@ def read_run(
                 if drop_nan
                 else "; --drop-nan trims incomplete rows at the start and end"
             )
-            raise FormatError(f"{p}: {where(k)}, column {names[c]!r}: missing value (NaN){hint}")
+            what = "missing value (NaN)" if np.isnan(stacked[k, c]) else "infinite value"
+            raise FormatError(f"{p}: {where(k)}, column {names[c]!r}: {what}{hint}")
     columns = {n: stacked[:, i] for i, n in enumerate(names)}
     npts = stacked.shape[0]
     if npts < min_samples:
@@ -318,10 +386,12 @@ def read_run(
             )
         columns[name] = columns[name] * factor
         history.append(f"{name} scaled by {factor:g}")
-    unit_map = {n: units.get(n, DEFAULT_UNITS.get(n, "")) for n in columns}
+    unit_map = {n: declared.get(n, expected.get(n, DEFAULT_UNITS.get(n, ""))) for n in columns}
     for name, factor in (scale or {}).items():
         # A scale factor converts the recorded unit (e.g. V) to the project's unit.
-        unit_map[name] = DEFAULT_UNITS.get(name, f"{unit_map[name] or '1'} x {factor:g}")
+        unit_map[name] = expected.get(
+            name, DEFAULT_UNITS.get(name, f"{unit_map[name] or '1'} x {factor:g}")
+        )
     fmt = "HDF5" if is_hdf5 else "CSV"
     prov = Provenance(
         str(p), sha, f"{fmt} lab run, {npts} samples at {1.0 / dt:g} Hz", tuple(history)
@@ -362,19 +432,23 @@ def read_table(
     scale: Mapping[str, float] | None = None,
     min_samples: int = 3,
     require: Iterable[str] = (),
+    units: Mapping[str, str] | None = None,
 ) -> ColumnTable:
     """Read a CSV (header row) or HDF5 table whose rows are not a time series.
 
     Used for the static loading test (columns ``displacement`` (in), ``force`` (kip),
-    Fig. 4.10).  Missing values and too few rows are errors naming the file and line.
+    Fig. 4.10).  Missing values and too few rows are errors naming the file and line;
+    ``units`` are checked as in :func:`read_run`.
     """
     p = check_input(path)
     sha = sha256_file(p)
+    expected = dict(units or {})
     if p.suffix.lower() in (".h5", ".hdf5"):
-        columns, units, _ = _read_hdf5(p, "time", need_time=False)
+        columns, declared, _ = _read_hdf5(p, "time", need_time=False)
         line_no = None
     else:
-        columns, units, line_no = _read_csv(p)
+        columns, declared, line_no = _read_csv(p)
+    _check_units(p, declared, expected, list(scale or {}), None)
     lengths = {a.size for a in columns.values()}
     if len(lengths) != 1:
         raise FormatError(f"{p}: columns have different lengths {sorted(lengths)}")
@@ -395,9 +469,9 @@ def read_table(
             raise OptionError(f"--scale {name}={factor:g}: {p} has no column {name!r}")
         columns[name] = columns[name] * factor
         history.append(f"{name} scaled by {factor:g}")
-    unit_map = {nm: units.get(nm, DEFAULT_UNITS.get(nm, "")) for nm in columns}
+    unit_map = {nm: declared.get(nm, expected.get(nm, DEFAULT_UNITS.get(nm, ""))) for nm in columns}
     for name in scale or {}:
-        unit_map[name] = DEFAULT_UNITS.get(name, unit_map[name])
+        unit_map[name] = expected.get(name, DEFAULT_UNITS.get(name, unit_map[name]))
     return ColumnTable(
         columns, unit_map, Provenance(str(p), sha, f"table, {n} rows", tuple(history))
     )

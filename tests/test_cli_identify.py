@@ -298,3 +298,155 @@ def test_store_records_each_step(data, tmp_path):
         assert (
             len([k for k in steps["stiffness"] if k.startswith("v")]) == 2
         )  # a re-run adds a version
+
+
+def test_flow_table_has_q0_zero_unless_kept_and_store_holds_booleans(data, tmp_path):
+    pytest.importorskip("eftcli.store")
+    from eftcli.store import list_versions
+
+    rng = np.random.default_rng(3)
+    runs = []
+    for name in ("flow_80", "flow_40"):  # the fixture's runs with a little noise
+        text = (data / f"{name}.csv").read_text().splitlines()
+        rows = np.array([[float(v) for v in line.split(",")] for line in text[1:]])
+        rows[:, 1:] += 2e-4 * rng.standard_normal((rows.shape[0], 2)) * np.abs(rows[:, 1:]).max(0)
+        runs.append(
+            _csv(tmp_path / f"{name}.csv", dict(zip(text[0].split(","), rows.T, strict=True)))
+        )
+    out, kept, store = tmp_path / "flow.csv", tmp_path / "kept.csv", tmp_path / "c.h5"
+    args = ["identify", "flow", *map(str, runs), "--area", "12.73", "--store", str(store)]
+    res = runner.invoke(app, [*args, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "measured flow at spool 0" in res.output
+    row0 = out.read_text().splitlines()[1 + 10].split(",")
+    assert row0[0] == "0.0" and float(row0[1]) == 0.0
+    run_values = [float(v) for v in row0[4:]]
+    assert any(v != 0.0 for v in run_values)  # the runs' own values are kept in their columns
+    curve = read_flow_table(out)
+    assert float(curve.spool_for(0.0)) == 0.0
+    res = runner.invoke(app, [*args, "--out", str(kept), "--keep-null-flow"])
+    assert res.exit_code == 0, res.output
+    assert read_flow_table(kept).flow[10] == pytest.approx(np.mean(run_values), abs=1e-4)
+    v = list_versions(store, full=True)[0]
+    table = v.tables["flow_curve"]
+    assert table["extrapolated"].dtype == bool
+    np.testing.assert_array_equal(table["extrapolated"], curve.extrapolated)
+    assert v.result["null_flow_kept"] is False
+    assert v.result["null_flow"] == pytest.approx(np.mean(run_values), abs=1e-4)
+
+
+@pytest.fixture(scope="module")
+def beyond_precompression(tmp_path_factory):
+    synth = pytest.importorskip("eftcli.simulate.synth")
+    from eftcli.config import load_system
+
+    s = synth.free_vibration(load_system(SYSTEM), offset=2.0, duration=8.0, noise=0.002, seed=7)
+    path = tmp_path_factory.mktemp("fv") / "free_2in.csv"
+    synth.write_synth_csv(s, path)
+    return path, s.truth
+
+
+def test_damping_spring_options_beyond_the_precompression(beyond_precompression, tmp_path):
+    path, truth = beyond_precompression
+    base = ["identify", "damping", str(path), "--weight", "15.5", "--stiffness", "3.96"]
+    out = tmp_path / "d.json"
+    res = runner.invoke(
+        app, [*base, "--stiffness-2", "2.0", "--precompression", "1.0", "--out", str(out)]
+    )
+    assert res.exit_code == 0, res.output
+    assert "spring: precompressed" in res.output and "warning" not in res.output
+    r = json.loads(out.read_text())
+    assert r["spring"] == "precompressed" and r["breakpoint"] == 1.0 and r["stiffness_2"] == 2.0
+    assert r["damping_ratio"] == pytest.approx(truth["damping_ratio"], rel=0.10)
+    assert r["friction"] == pytest.approx(truth["friction"], rel=0.25)
+    # The file's spring with the stiffness given on the command line.
+    res = runner.invoke(
+        app, ["identify", "damping", str(path), "--config", str(SYSTEM), "--stiffness", "3.96"]
+    )
+    assert res.exit_code == 0, res.output
+    assert "precompression 1 in" in res.output and "warning" not in res.output
+    # Without a spring model: a linear fit, and a warning that it does not follow the record.
+    res = runner.invoke(app, base)
+    assert res.exit_code == 0, res.output
+    assert "spring: linear" in res.output and "warning: the RMS residual" in res.output
+    for extra, message in (
+        (["--stiffness-2", "2.0"], "--stiffness-2 needs the breakpoint"),
+        (["--precompression", "1.0"], "needs the second stiffness"),
+        (["--precompression", "0", "--stiffness-2", "2"], "--precompression 0.0: must be positive"),
+    ):
+        res = runner.invoke(app, [*base, *extra, "--out", str(tmp_path / "x.json")])
+        assert res.exit_code == 2 and message in res.output, res.output
+        assert not (tmp_path / "x.json").exists()
+
+
+def test_drop_nan_summary_says_how_many_rows(data, tmp_path):
+    lines = (data / "free.csv").read_text().splitlines()
+    lines[1] = lines[1].split(",")[0] + ","  # first sample missing
+    lines[-1] = lines[-1].split(",")[0] + ","
+    lines[-2] = lines[-2].split(",")[0] + ","
+    p = tmp_path / "free_nan.csv"
+    p.write_text("\n".join(lines) + "\n")
+    base = ["identify", "damping", str(p), "--weight", "15.5", "--stiffness", "3.96"]
+    res = runner.invoke(app, base)
+    assert res.exit_code == 2 and "line 2, column 'displacement': missing value" in res.output
+    res = runner.invoke(app, [*base, "--drop-nan"])
+    assert res.exit_code == 0, res.output
+    assert "dropped 3 incomplete row(s) of 2001: 1 at the start (line 2), 2 at the end" in (
+        " ".join(res.output.split())
+    )
+
+
+def test_unit_in_the_header_must_match_or_be_scaled(data, tmp_path):
+    text = (data / "flow_80.csv").read_text().splitlines()
+    mm = tmp_path / "flow_mm.csv"
+    rows = [line.split(",") for line in text[1:]]
+    mm.write_text(
+        "time [s],displacement [mm],spool\n"
+        + "".join(f"{t},{float(d) * 25.4:.9g},{x}\n" for t, d, x in rows)
+    )
+    out = tmp_path / "flow.csv"
+    base = ["identify", "flow", str(mm), "--area", "12.73", "--out", str(out)]
+    res = runner.invoke(app, base)
+    assert res.exit_code == 2
+    assert "column 'displacement' is recorded in 'mm'" in " ".join(res.output.split())
+    assert not out.exists()
+    res = runner.invoke(app, [*base, "--scale", f"displacement={1 / 25.4!r}"])
+    assert res.exit_code == 0, res.output
+    truth = FlowCurve.thesis_table_4_2()
+    curve = read_flow_table(out)
+    ok = ~curve.extrapolated & (np.abs(curve.spool) > 0)
+    np.testing.assert_allclose(curve.flow[ok], truth.flow[ok], rtol=0.015)
+    res = runner.invoke(
+        app,
+        ["identify", "damping", str(data / "free.csv"), "--weight", "15.5", "--stiffness", "3.96"]
+        + ["--response", "acceleration"],
+    )
+    assert res.exit_code == 2 and "--response 'acceleration'" in res.output
+
+
+def test_damping_takes_the_spring_identified_by_the_static_test(
+    data, beyond_precompression, tmp_path
+):
+    path, truth = beyond_precompression
+    st = tmp_path / "stiffness.json"
+    res = runner.invoke(
+        app, ["identify", "stiffness", str(data / "static.csv"), "--bilinear", "--out", str(st)]
+    )
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "d.json"
+    base = ["identify", "damping", str(path), "--weight", "15.5", "--out", str(out)]
+    res = runner.invoke(app, [*base, "--stiffness-from", str(st)])
+    assert res.exit_code == 0, res.output
+    r = json.loads(out.read_text())
+    static = json.loads(st.read_text())
+    assert r["spring"] == "precompressed"
+    assert (r["stiffness"], r["stiffness_2"], r["breakpoint"]) == pytest.approx(
+        (static["stiffness"], static["stiffness_2"], static["precompression"])
+    )
+    assert r["damping_ratio"] == pytest.approx(truth["damping_ratio"], rel=0.10)
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"stiffness": -1}')
+    res = runner.invoke(app, [*base, "--stiffness-from", str(bad), "--force"])
+    assert res.exit_code == 2 and "'stiffness' must be a positive number" in res.output
+    res = runner.invoke(app, [*base, "--stiffness-from", str(tmp_path / "none.json"), "--force"])
+    assert res.exit_code == 2 and "none.json" in res.output

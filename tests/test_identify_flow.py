@@ -251,3 +251,62 @@ def test_too_little_coverage_and_bad_names():
         identify_flow([run], ["a"], area=-1.0)
     with pytest.raises(OptionError, match="--half-width"):
         identify_flow([run], ["a"], area=AREA, half_width=0.5)
+
+
+def test_null_flow_is_pinned_to_zero_and_reported():
+    """Eq. (3.14): Q(0) = 0.  The runs' own values at the origin are noise (or an LVDT
+    offset); the table must not carry them into the inverse used by the compensation."""
+    truth = FlowCurve.thesis_table_4_2()
+    peaks = [0.85, 0.55, 0.35, 0.15]
+    runs = [analytic_run(truth, p, noise=0.002, seed=10 + i) for i, p in enumerate(peaks)]
+    names = [f"{p:g}" for p in peaks]
+    r = identify_flow(runs, names, area=AREA)
+    at_zero = np.array([run.flow[10] for run in r.runs])
+    assert np.all(np.isfinite(at_zero)) and np.any(at_zero != 0.0)
+    assert r.flow[10] == 0.0
+    assert r.curve.spool_for(0.0) == 0.0  # the inverse is not biased at zero flow
+    assert r.null_flow == pytest.approx(at_zero.mean())
+    assert r.null_flow_error == pytest.approx(at_zero.std(ddof=1) / 2.0)
+    assert r.null_spool_offset == pytest.approx(r.null_flow / r.initial_gain)
+    d = r.to_dict()
+    assert d["null_flow_kept"] is False and d["null_flow"] == pytest.approx(r.null_flow)
+    assert "Q(0) = 0" in r.method
+    # The per-run columns keep the runs' own values (Table A3.1 layout).
+    row0 = flow_table_csv(r).splitlines()[1 + 10].split(",")
+    assert row0[1] == "0.0000" and row0[4] == f"{at_zero[0]:.4f}"
+    kept = identify_flow(runs, names, area=AREA, keep_null_flow=True)
+    assert kept.flow[10] == pytest.approx(at_zero.mean())
+    assert kept.null_flow_kept and "kept" in kept.method
+    np.testing.assert_array_equal(np.delete(kept.flow, 10), np.delete(r.flow, 10))
+
+
+def test_pinned_null_flow_must_still_be_increasing():
+    per_run = np.array([600.0 * CONTROL_POINTS - 80.0])  # measured Q(0) = -80, Q(0.1) = -20
+    per_run[0, np.abs(CONTROL_POINTS) > 0.55] = np.nan
+    flow, _, _ = combine_flow_points(CONTROL_POINTS, per_run, keep_null_flow=True)
+    assert flow[10] == -80.0
+    with pytest.raises(FormatError, match="between spool 0 and 0.1"):
+        combine_flow_points(CONTROL_POINTS, per_run)
+
+
+def test_reversed_displacement_polarity_is_named():
+    truth = FlowCurve.thesis_table_4_2()
+    runs = [analytic_run(truth, p, seed=i) for i, p in enumerate([0.75, 0.35])]
+    flipped = [
+        Run({"displacement": -r.channels["displacement"], "spool": r.channels["spool"]}, r.dt, {})
+        for r in runs
+    ]
+    with pytest.raises(FormatError, match="opposite signs"):
+        identify_flow(flipped, ["a", "b"], area=AREA)
+
+
+def test_spool_in_percent_is_refused_with_the_scale_hint():
+    truth = FlowCurve.thesis_table_4_2()
+    run = analytic_run(truth, 0.6)
+    pct = Run(
+        {"displacement": run.channels["displacement"], "spool": 100 * run.channels["spool"]},
+        run.dt,
+        {},
+    )
+    with pytest.raises(OptionError, match=r"'spool' reaches 60.*--scale spool="):
+        identify_flow([pct], ["pct"], area=AREA)

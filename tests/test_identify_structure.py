@@ -11,6 +11,7 @@ import pytest
 from eftcli.constants import G
 from eftcli.data import Run
 from eftcli.errors import OptionError
+from eftcli.identify.springs import spring_model
 from eftcli.identify.structure import (
     identify_damping,
     identify_stiffness,
@@ -240,3 +241,64 @@ def test_bad_structure_inputs(free_run):
         identify_stiffness(np.array([1.0, np.nan, 2.0]), np.array([1.0, 2.0, 3.0]))
     with pytest.raises(OptionError, match="all displacements are zero"):
         identify_stiffness(np.zeros(5), np.ones(5))
+
+
+ONE_STORY = SYSTEM.parents[1] / "one-story" / "system.toml"
+
+
+@pytest.mark.skipif(synth is None, reason="eftcli.simulate.synth not available")
+@pytest.mark.parametrize(
+    ("system", "offset", "fit_mass"),
+    [
+        (SYSTEM, -2.0, False),  # cart: twice the 1-in precompression, the other side
+        (ONE_STORY, 2.0, True),  # frame: released from beyond the 1.16-in yield (Chapter 8)
+    ],
+)
+def test_damping_beyond_the_breakpoint_needs_the_spring_model(system, offset, fit_mass):
+    from eftcli.config import load_system
+
+    cfg = load_system(system)
+    s = synth.free_vibration(cfg, offset=offset, duration=10.0, noise=0.002, seed=5)
+    mass = cfg.require("structure.mass") * (1.05 if fit_mass else 1.0)
+    spring = spring_model(cfg)
+    assert spring.kind == s.truth["spring"]
+    r = identify_damping(s.run, mass=mass, spring=spring, fit_mass=fit_mass)
+    assert r.damping_ratio == pytest.approx(s.truth["damping_ratio"], rel=0.10)
+    assert r.friction == pytest.approx(s.truth["friction"], abs=0.25 * FC)
+    assert r.follows_record and r.residual_to_noise < 1.5
+    assert r.spring == s.truth["spring"] and r.breakpoint == spring.breakpoint
+    assert r.noise_rms == pytest.approx(s.truth["noise_rms"]["displacement"], rel=0.15)
+    # The same record fitted with a linear spring: wrong, and reported as not following it.
+    wrong = identify_damping(s.run, mass=mass, spring=spring.stiffness, fit_mass=fit_mass)
+    assert not wrong.follows_record and wrong.residual_to_noise > 10
+    assert wrong.to_dict()["breakpoint"] is None
+
+
+def test_spring_model_from_options_and_system_file():
+    from eftcli.config import from_dict, load_system
+
+    s = spring_model(stiffness=3.9)
+    assert (s.kind, s.stiffness) == ("linear", 3.9)
+    s = spring_model(stiffness=3.9, stiffness_2=1.9, precompression=1.05)
+    assert (s.kind, s.stiffness_2, s.breakpoint) == ("precompressed", 1.9, 1.05)
+    s = spring_model(stiffness=8.7, stiffness_2=0.26, yield_displacement=1.16)
+    assert s.kind == "hysteretic"
+    cart = load_system(SYSTEM)
+    s = spring_model(cart, stiffness=3.925)  # identified k, the file's k_2 and precompression
+    assert (s.kind, s.stiffness, s.stiffness_2, s.breakpoint) == ("precompressed", 3.925, 2.0, 1.0)
+    s = spring_model(cart, stiffness_2=1.94, precompression=1.05)
+    assert (s.stiffness, s.stiffness_2, s.breakpoint) == (3.96, 1.94, 1.05)
+    s = spring_model(cart, yield_displacement=1.5)  # an option changes the model
+    assert (s.kind, s.stiffness_2, s.breakpoint) == ("hysteretic", 2.0, 1.5)
+    with pytest.raises(OptionError, match="--stiffness: give"):
+        spring_model()
+    with pytest.raises(OptionError, match="--stiffness: give"):
+        spring_model(from_dict({"structure": {"weight": 15.5}}))
+    with pytest.raises(OptionError, match="--stiffness-2 needs the breakpoint"):
+        spring_model(stiffness=3.9, stiffness_2=2.0)
+    with pytest.raises(OptionError, match="--stiffness-2: the precompressed spring"):
+        spring_model(stiffness=3.9, precompression=1.0)
+    with pytest.raises(OptionError, match="give one"):
+        spring_model(stiffness=3.9, stiffness_2=2, precompression=1.0, yield_displacement=1.0)
+    with pytest.raises(OptionError, match="--precompression -1.0: must be positive"):
+        spring_model(stiffness=3.9, stiffness_2=2, precompression=-1.0)

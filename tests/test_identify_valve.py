@@ -117,3 +117,27 @@ def test_bad_options_and_data():
     junk = Run({"valve_command": noise[0], "spool": noise[1]}, 0.001, {})
     with pytest.raises(ConvergenceError, match="coherence"):
         identify_valve(junk)
+
+
+def test_inverted_spool_feedback_is_an_error_not_a_fit():
+    """A reversed LVDT gives a phase of 180 degrees at low frequency; fitting Eq. (A3.4)
+    to it used to return a 'delay' of tens of seconds without complaint."""
+    run = sweep_run(duration=10.0, noise=0.01, seed=4)
+    inverted = Run(
+        {"valve_command": run.channels["valve_command"], "spool": -run.channels["spool"]},
+        run.dt,
+        run.units,
+    )
+    with pytest.raises(OptionError, match=r"'spool' against 'valve_command' is inverted.*=-1"):
+        identify_valve(inverted)
+
+
+def test_spool_in_volts_is_refused_with_the_scale_hint():
+    run = sweep_run(duration=5.0)
+    volts = Run(
+        {"valve_command": run.channels["valve_command"], "spool": 10.0 * run.channels["spool"]},
+        run.dt,
+        {},
+    )
+    with pytest.raises(OptionError, match=r"beyond full opening.*--scale spool="):
+        identify_valve(volts)

@@ -197,3 +197,48 @@ def test_read_table_for_static_tests(tmp_path):
     bad = _write_csv(tmp_path / "b.csv", ["displacement", "force"], [(1, 2), (2, ""), (3, 4)])
     with pytest.raises(FormatError, match="line 3, column 'force': missing value"):
         read_table(bad)
+
+
+def test_drop_nan_says_how_many_rows_and_which_lines(tmp_path):
+    rows = [[f"{i * 0.01:.2f}", str(i)] for i in range(40)]
+    for i in (0, 1, 2, 39):
+        rows[i][1] = ""
+    p = _write_csv(tmp_path / "r.csv", ["time", "x"], rows)
+    run = read_run(p, drop_nan=True)
+    assert run.npts == 36
+    (step,) = [h for h in run.provenance.history if "drop-nan" in h]
+    assert "dropped 4 incomplete row(s) of 40" in step
+    assert "3 at the start (line 2 to 4)" in step and "1 at the end (line 41)" in step
+    # An interior NaN is never dropped, even with drop_nan.
+    rows[1][1] = rows[2][1] = rows[0][1] = rows[39][1] = "0"
+    rows[17][1] = ""
+    p2 = _write_csv(tmp_path / "r2.csv", ["time", "x"], rows)
+    with pytest.raises(FormatError, match=r"r2.csv: line 19, column 'x': missing value"):
+        read_run(p2, drop_nan=True)
+
+
+def test_declared_units_must_match_the_analysis_unless_scaled(tmp_path):
+    t = np.arange(40) * 0.005
+    rows = [(f"{ti:.3f}", f"{25.4 * np.sin(ti):.5f}", f"{np.cos(ti):.5f}") for ti in t]
+    p = _write_csv(tmp_path / "mm.csv", ["time", "displacement [mm]", "spool [V]"], rows)
+    want = {"displacement": "in", "spool": "fraction"}
+    with pytest.raises(
+        FormatError, match=r"mm.csv: column 'displacement' is recorded in 'mm'.*--scale"
+    ):
+        read_run(p, units=want)
+    with pytest.raises(FormatError, match=r"column 'spool' is recorded in 'V'"):
+        read_run(p, units=want, scale={"displacement": 1 / 25.4})
+    run = read_run(p, units=want, scale={"displacement": 1 / 25.4, "spool": 0.1})
+    assert run.units == {"displacement": "in", "spool": "fraction"}
+    np.testing.assert_allclose(run.channels["displacement"], np.sin(t), atol=1e-6)
+    # Other spellings of the same unit, and undeclared units, are accepted.
+    q = _write_csv(tmp_path / "ok.csv", ["time (sec)", "displacement (inches)", "spool"], rows)
+    assert read_run(q, units=want).units["displacement"] == "inches"
+    ms = _write_csv(tmp_path / "ms.csv", ["time [ms]", "displacement", "spool"], rows)
+    with pytest.raises(FormatError, match=r"time column 'time' is in 'ms'; it must be in s"):
+        read_run(ms)
+    with pytest.raises(OptionError, match="cannot be scaled"):
+        read_run(q, scale={"time": 1e-3})
+    static = _write_csv(tmp_path / "static.csv", ["displacement", "force [kN]"], [(1, 2)] * 4)
+    with pytest.raises(FormatError, match=r"column 'force' is recorded in 'kN'"):
+        read_table(static, units={"displacement": "in", "force": "kip"})

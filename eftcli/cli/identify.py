@@ -36,12 +36,29 @@ DROP_NAN = typer.Option(
 )
 
 
-def _read(path: Path, time: str, scale: list[str] | None, drop_nan: bool, require: list[str]):
+def _read(
+    path: Path,
+    time: str,
+    scale: list[str] | None,
+    drop_nan: bool,
+    need: dict[str, str],
+    optional: dict[str, str] | None = None,
+):
+    """Read a run with the channels ``need`` ({channel: unit the analysis expects}); the
+    units of the ``optional`` channels are checked when the file has them."""
     from ..runs import parse_scale, read_run
 
-    return read_run(
-        path, time=time, scale=parse_scale(scale or []), drop_nan=drop_nan, require=require
+    run = read_run(
+        path,
+        time=time,
+        scale=parse_scale(scale or []),
+        drop_nan=drop_nan,
+        require=list(need),
+        units={**(optional or {}), **need},
     )
+    for step in run.provenance.history:  # rows trimmed by --drop-nan, columns scaled
+        note(f"{path}: {step}")
+    return run
 
 
 def _opt(value: float | None) -> float | str:
@@ -80,7 +97,7 @@ def valve(
     force: bool = FORCE,
 ) -> None:
     """Servovalve dynamics from a sinesweep: H1 response, Eq. (A3.4) fit, delay (Eq. 4.6)."""
-    from ..identify.valve import UNITS, identify_valve
+    from ..identify.valve import FIT_ERROR_WARNING, UNITS, identify_valve
 
     check_outputs(force, out, plot)
     cfg = None
@@ -88,7 +105,7 @@ def valve(
         from ..config import load_system
 
         cfg = load_system(config)
-    run = _read(file, time, scale, drop_nan, [input, output])
+    run = _read(file, time, scale, drop_nan, {input: "V", output: "fraction"})
     r = identify_valve(
         run,
         input=input,
@@ -117,6 +134,11 @@ def valve(
             ("delay", _opt(r.thesis_delay_ms), "ms"),
         ],
     )
+    if r.fit_rms_error > FIT_ERROR_WARNING:
+        note(
+            f"warning: the Eq. (A3.4) fit misses the data by {r.fit_rms_error:.0%} RMS "
+            f"(limit {FIT_ERROR_WARNING:.0%}); look at the Bode plot (--plot) and lower --f-max"
+        )
     result = r.to_dict()
     if cfg is not None:
         spec = [
@@ -140,14 +162,14 @@ def valve(
         "identify/valve",
         result,
         UNITS,
-        [file],
+        [file, config],
         {
             "frequency_response": {
                 "frequency": fr.frequency,
                 "magnitude": fr.magnitude(),
                 "phase_deg": fr.phase_deg(),
                 "coherence": fr.coherence,
-                "fitted": fr.used.astype(int),
+                "fitted": fr.used.astype(bool),
             }
         },
     )
@@ -197,6 +219,12 @@ def flow(
         "--allow-flat",
         help="Accept equal neighbouring flows (a flat, non-invertible segment).",
     ),
+    keep_null_flow: bool = typer.Option(
+        False,
+        "--keep-null-flow",
+        help="Keep the measured flow at spool 0 (in^3/s) in the table; by default Q(0) = 0 "
+        "(critically centred valve, Eq. 3.14) and the measured value is only reported.",
+    ),
     json_out: Path | None = typer.Option(
         None, "--json", help="Also write the summary (gain, spread, method) as JSON to this file."
     ),
@@ -233,7 +261,7 @@ def flow(
         ka = cfg.require("actuator.compressibility", "the flow with --pressure (Eq. 3.37)")
         cl = cfg.require("actuator.leakage", "the flow with --pressure (Eq. 3.37)")
     spec = cfg.optional("servovalve.flow_gain") if cfg is not None else None
-    need = [displacement, spool, *([pressure] if pressure else [])]
+    need = {displacement: "in", spool: "fraction", **({pressure: "ksi"} if pressure else {})}
     data = [_read(p, time, scale, drop_nan, need) for p in runs]
     r = identify_flow(
         data,
@@ -249,6 +277,7 @@ def flow(
         half_width=half_width,
         min_samples=min_samples,
         allow_flat=allow_flat,
+        keep_null_flow=keep_null_flow,
         spec_flow_gain=spec,
     )
     rows = []
@@ -274,6 +303,16 @@ def flow(
         ("initial flow gain (slope at 0)", r.initial_gain, "in^3/s"),
         ("largest run-to-run spread", r.max_spread_percent(), "% of flow"),
     ]
+    if r.null_flow is not None:
+        err = "" if r.null_flow_error is None else f" +- {r.null_flow_error:.2g} (std. error)"
+        summary += [
+            (
+                "measured flow at spool 0 " + ("(kept)" if r.null_flow_kept else "(table: 0)"),
+                f"{r.null_flow:.3g}{err}",
+                "in^3/s",
+            ),
+            ("equivalent spool offset", r.null_spool_offset, "fraction"),
+        ]
     if spec is not None:
         summary += [
             ("specified K_v", spec, "in^3/s"),
@@ -282,7 +321,8 @@ def flow(
     print_table("Summary", summary)
     for run in r.runs:
         note(
-            f"{run.name}: peak spool {run.peak_spool:.3f}, covers "
+            f"{run.name}: spool {float(run.spool_samples.min()):+.3f} to "
+            f"{float(run.spool_samples.max()):+.3f}, covers "
             f"{sum(math.isfinite(v) for v in run.flow)} control points"
         )
     write_flow_table(r, out, force)
@@ -294,7 +334,7 @@ def flow(
 
         plot_flow(r, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/flow", result, UNITS, list(runs), {"flow_curve": r.table()})
+    record_step(store, "identify/flow", result, UNITS, [*runs, config], {"flow_curve": r.table()})
 
 
 def stiffness(
@@ -324,7 +364,8 @@ def stiffness(
     from ..runs import parse_scale, read_table
 
     check_outputs(force, out, plot)
-    table = read_table(file, scale=parse_scale(scale or []), require=[displacement, force_column])
+    need = {displacement: "in", force_column: "kip"}
+    table = read_table(file, scale=parse_scale(scale or []), require=list(need), units=need)
     r = identify_stiffness(
         table.column(displacement), table.column(force_column), bilinear=bilinear, source=str(file)
     )
@@ -363,6 +404,31 @@ def damping(
     stiffness: float | None = typer.Option(
         None, "--stiffness", help="Initial stiffness k (kip/in); default from --config."
     ),
+    stiffness_from: Path | None = typer.Option(
+        None,
+        "--stiffness-from",
+        help="JSON written by `eft identify stiffness` (kip/in, in): its stiffness and, for a "
+        "--bilinear fit, stiffness_2 and precompression (--stiffness, --stiffness-2, "
+        "--precompression or --yield-displacement given here take precedence).",
+    ),
+    stiffness_2: float | None = typer.Option(
+        None,
+        "--stiffness-2",
+        help="Stiffness beyond the breakpoint (kip/in), with --precompression or "
+        "--yield-displacement; default from --config.",
+    ),
+    precompression: float | None = typer.Option(
+        None,
+        "--precompression",
+        help="Spring precompression (in): the precompressed cart spring of Section 4.4 "
+        "(k up to it, --stiffness-2 beyond); default from --config.",
+    ),
+    yield_displacement: float | None = typer.Option(
+        None,
+        "--yield-displacement",
+        help="Yield displacement (in): the bilinear hysteretic spring of Chapter 8; "
+        "default from --config.",
+    ),
     response: str = typer.Option(
         "displacement",
         "--response",
@@ -389,12 +455,15 @@ def damping(
     store: Path | None = STORE,
     force: bool = FORCE,
 ) -> None:
-    """Viscous damping and Coulomb friction (and mass) from a free vibration (Eq. 3.38)."""
-    import dataclasses
+    """Viscous damping and Coulomb friction (and mass) from a free vibration (Eq. 3.38).
 
+    The spring is linear unless --config or --precompression / --yield-displacement say
+    otherwise; a record that goes beyond a precompression or yield needs that model.
+    """
     from ..constants import G
     from ..errors import OptionError
-    from ..identify.structure import DAMPING_UNITS, identify_damping
+    from ..identify.springs import read_stiffness_result, spring_model
+    from ..identify.structure import DAMPING_UNITS, RESIDUAL_NOISE_WARNING, identify_damping
 
     check_outputs(force, out, plot)
     cfg = None
@@ -412,27 +481,26 @@ def damping(
         if not weight > 0:
             raise OptionError(f"--weight {weight!r}: must be positive (kip)")
         mass = weight / G
-    if cfg is not None and cfg.has("structure.stiffness"):
-        from ..response import spring_force
-
-        spring = spring_force(cfg)
-        if stiffness is not None:
-            spring = dataclasses.replace(
-                spring,
-                stiffness=stiffness,
-                stiffness_2=stiffness if spring.kind == "linear" else spring.stiffness_2,
-            )
-    elif stiffness is not None:
-        spring = stiffness
-    else:
-        raise OptionError(
-            "--stiffness: give the stiffness (kip/in) or a --config with [structure] stiffness"
-        )
-    need = [
-        displacement if response == "displacement" else velocity,
-        *([force_column] if force_column else []),
-    ]
-    run = _read(file, time, scale, drop_nan, need)
+    if stiffness_from is not None:
+        static = read_stiffness_result(stiffness_from)
+        stiffness = static["stiffness"] if stiffness is None else stiffness
+        if precompression is None and yield_displacement is None:
+            precompression = static["precompression"]
+            if stiffness_2 is None:
+                stiffness_2 = static["stiffness_2"]
+    spring = spring_model(
+        cfg,
+        stiffness=stiffness,
+        stiffness_2=stiffness_2,
+        precompression=precompression,
+        yield_displacement=yield_displacement,
+    )
+    if response not in ("displacement", "velocity"):
+        raise OptionError(f"--response {response!r}: must be 'displacement' or 'velocity'")
+    motion = {displacement: "in", velocity: "in/s"}  # both used for the initial state
+    compared = displacement if response == "displacement" else velocity
+    need = {compared: motion.get(compared, ""), **({force_column: "kip"} if force_column else {})}
+    run = _read(file, time, scale, drop_nan, need, motion)
     r = identify_damping(
         run,
         mass=mass,
@@ -470,10 +538,27 @@ def damping(
             ),
             ("natural frequency", r.natural_frequency_hz, "Hz", band("natural_frequency_hz")),
             ("RMS residual", r.rms_error, unit, ""),
+            ("record noise (estimated)", r.noise_rms, unit, ""),
             ("model evaluations", r.evaluations, "", ""),
         ],
         ("quantity", "value", "unit", "95 % interval"),
     )
+    if spring.kind == "linear":
+        spring_text = f"linear, k = {spring.stiffness:.4g} kip/in"
+    else:
+        what = "precompression" if spring.kind == "precompressed" else "yield displacement"
+        spring_text = (
+            f"{spring.kind}, k = {spring.stiffness:.4g} kip/in, k_2 = {spring.stiffness_2:.4g} "
+            f"kip/in, {what} {spring.breakpoint:.4g} in"
+        )
+    note(f"spring: {spring_text}; record peak {float(abs(r.measured).max()):.4g} {unit}")
+    if not r.follows_record:
+        note(
+            f"warning: the RMS residual is {r.residual_to_noise:.1f} x the record's noise "
+            f"(limit {RESIDUAL_NOISE_WARNING:g}): the model does not follow the record; check "
+            "the spring model (--config, --precompression, --yield-displacement), the "
+            "stiffness and the mass (--fit-mass)"
+        )
     result = r.to_dict()
     write_result(out, result, force)
     if plot is not None:
@@ -481,7 +566,8 @@ def damping(
 
         plot_damping(r, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/damping", result, DAMPING_UNITS, [file])
+    units = {**DAMPING_UNITS, "rms_error": unit, "noise_rms": unit}
+    record_step(store, "identify/damping", result, units, [file, config, stiffness_from])
 
 
 def register(app: typer.Typer) -> None:

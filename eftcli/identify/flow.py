@@ -45,6 +45,21 @@ smallest run value) shows their agreement (Fig. 4.8).  Beyond the outermost cove
 point on each side the curve is extended linearly through the last two covered points
 and those points are marked ``extrapolated``; an uncovered point between covered ones is
 interpolated linearly and marked the same way.
+
+Null flow (spool 0)
+-------------------
+The flow curve is that of a critically centred valve, ``Q(0) = 0`` (Eq. 3.14; every
+thesis table has exactly 0 there): the nonlinear compensation inverts the table
+(Section 5.5.2), and a table with ``Q(0) = q_0`` would command the spool opening
+``-q_0 / K_v`` when no flow is required - a standing offset hidden in the compensation.
+So the curve is pinned to ``Q(0) = 0`` by default and the measured null flow (the mean
+of the runs' values at 0) is *reported* instead: ``null_flow`` (in^3/s), its standard
+error over the runs, and the equivalent spool offset ``q_0 / K`` (fraction).  In the runs
+it is mostly noise (a few tenths of an in^3/s against about 100 in^3/s at 0.1 opening);
+a null flow larger than its standard error suggests an LVDT zero offset, to be fixed
+at the valve or the conditioner, not in the table.  ``keep_null_flow=True`` (``--keep-null-flow``)
+keeps the measured value instead.  Either way the per-run columns keep the runs' own
+values, and the finished curve must be strictly increasing.
 """
 
 from __future__ import annotations
@@ -117,6 +132,14 @@ class FlowResult:
         How velocity and flow were obtained (filtering, pressure terms, window).
     curve : FlowCurve
         The curve as the compensation reads it.
+    null_flow : float or None
+        Measured flow at spool 0: mean of the runs' values there, in^3/s (``None`` when no
+        run covers the origin).
+    null_flow_error : float or None
+        Standard error of ``null_flow`` over the runs, in^3/s (``None`` with fewer than 2).
+    null_flow_kept : bool
+        True when the curve keeps ``null_flow`` at spool 0; False when it is pinned to 0
+        (the default, Eq. 3.14).
     """
 
     spool: np.ndarray
@@ -129,6 +152,16 @@ class FlowResult:
     spec_flow_gain: float | None
     method: str
     curve: FlowCurve = field(repr=False)
+    null_flow: float | None = None
+    null_flow_error: float | None = None
+    null_flow_kept: bool = False
+
+    @property
+    def null_spool_offset(self) -> float | None:
+        """Spool offset equivalent to the measured null flow, ``null_flow / K`` (fraction)."""
+        if self.null_flow is None:
+            return None
+        return self.null_flow / self.initial_gain
 
     def max_spread_percent(self) -> float:
         """Largest run-to-run spread relative to the mean flow, % (origin excluded; 0 with one run)."""
@@ -149,18 +182,24 @@ class FlowResult:
             "initial_flow_gain_ratio": ratio,
             "max_spread_percent": self.max_spread_percent(),
             "method": self.method,
+            "null_flow": self.null_flow,
+            "null_flow_error": self.null_flow_error,
+            "null_spool_offset": self.null_spool_offset,
+            "null_flow_kept": self.null_flow_kept,
             "spool": self.spool.tolist(),
             "flow": self.flow.tolist(),
             "extrapolated": self.extrapolated.tolist(),
         }
 
     def table(self) -> dict[str, np.ndarray]:
-        """The Table A3.1 columns (for the campaign file): spool, flow, samples, one per run."""
+        """The Table A3.1 columns (for the campaign file): spool, flow, extrapolated (bool),
+        samples, spread (in^3/s), one per run."""
         cols: dict[str, np.ndarray] = {
             "spool": self.spool,
             "flow": self.flow,
-            "extrapolated": self.extrapolated.astype(int),
+            "extrapolated": np.asarray(self.extrapolated, dtype=bool),
             "samples": self.samples,
+            "spread": self.spread,
         }
         for r in self.runs:
             cols[r.name] = r.flow
@@ -173,9 +212,18 @@ UNITS = {
     "spec_flow_gain": "in^3/s",
     "initial_flow_gain_ratio": "-",
     "max_spread_percent": "%",
+    "null_flow": "in^3/s",
+    "null_flow_error": "in^3/s",
+    "null_spool_offset": "fraction",
     "spool": "fraction",
     "flow": "in^3/s",
+    "spread": "in^3/s",
 }
+
+
+#: Largest spool reading accepted, fraction of full opening (the LVDT may read a little
+#: beyond 1.0; a run in % or V is far beyond it).
+SPOOL_LIMIT = 1.2
 
 
 def _lowpass(x: np.ndarray, cutoff_hz: float, rate: float) -> np.ndarray:
@@ -213,6 +261,13 @@ def flow_samples(
         raise OptionError(f"--area {area!r}: piston area must be positive (in^2)")
     d = np.asarray(run.trace(displacement).samples, dtype=float)
     x = np.asarray(run.trace(spool).samples, dtype=float)
+    peak = float(np.max(np.abs(x))) if x.size else 0.0
+    if peak > SPOOL_LIMIT:
+        raise OptionError(
+            f"{run.provenance.source}: {spool!r} reaches {peak:.4g}, beyond full opening "
+            f"(1.0; limit {SPOOL_LIMIT:g}): is it in % or V?  Convert it to a fraction with "
+            f"--scale {spool}=FACTOR (e.g. 0.1 for 10 V = full opening)"
+        )
     if cutoff_hz is not None:
         d = _lowpass(d, cutoff_hz, run.rate)
     if d.size < 2 * stencil + 1:
@@ -295,7 +350,12 @@ def run_flow_points(
 
 
 def combine_flow_points(
-    spool: np.ndarray, per_run: np.ndarray, *, allow_flat: bool = False, source: str = "flow runs"
+    spool: np.ndarray,
+    per_run: np.ndarray,
+    *,
+    allow_flat: bool = False,
+    keep_null_flow: bool = False,
+    source: str = "flow runs",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over runs and linear extension beyond the covered range (Table A3.1).
 
@@ -307,6 +367,9 @@ def combine_flow_points(
         Shape (runs, points): each run's flow, in^3/s, NaN where it has no value.
     allow_flat : bool
         Accept equal neighbouring flows (a flat, non-invertible segment).
+    keep_null_flow : bool
+        Keep the mean measured flow at spool 0; by default it is set to 0 (Eq. 3.14,
+        see the module notes), before the extension and the monotonicity check.
     source : str
         Name for error messages.
 
@@ -342,6 +405,9 @@ def combine_flow_points(
     gaps = inside[~covered[inside]]
     if gaps.size:
         flow[gaps] = np.interp(spool[gaps], spool[idx], mean[idx])
+    origin = np.flatnonzero(np.abs(spool) < 1e-9)
+    if not keep_null_flow and origin.size:
+        flow[origin] = 0.0  # critically centred valve, Eq. (3.14)
     for i in range(hi + 1, spool.size):  # linear extension through the last two points
         flow[i] = flow[hi] + (spool[i] - spool[hi]) * (flow[hi] - flow[hi - 1]) / (
             spool[hi] - spool[hi - 1]
@@ -354,7 +420,13 @@ def combine_flow_points(
     bad = dq < 0 if allow_flat else dq <= 0
     if bad.any():
         k = int(np.argmax(bad))
-        hint = "" if allow_flat else " (--allow-flat accepts equal neighbours)"
+        if flow[-1] < flow[0]:
+            hint = (
+                "; the flow falls as the spool opens: displacement and spool have opposite "
+                "signs (check the polarity, e.g. --scale displacement=-1)"
+            )
+        else:
+            hint = "" if allow_flat else " (--allow-flat accepts equal neighbours)"
         raise FormatError(
             f"{source}: identified flow is not strictly increasing between spool {spool[k]:g} and "
             f"{spool[k + 1]:g} ({flow[k]:.2f} -> {flow[k + 1]:.2f} in^3/s); its inverse would be "
@@ -378,6 +450,7 @@ def identify_flow(
     half_width: float = 0.05,
     min_samples: int = 12,
     allow_flat: bool = False,
+    keep_null_flow: bool = False,
     spec_flow_gain: float | None = None,
 ) -> FlowResult:
     """Identify the no-load flow curve from displacement-controlled runs in air.
@@ -402,6 +475,9 @@ def identify_flow(
         Estimator window (fraction) and coverage threshold; see :func:`run_flow_points`.
     allow_flat : bool
         Accept a curve with equal neighbouring flows.
+    keep_null_flow : bool
+        Keep the measured flow at spool 0 in the curve instead of pinning ``Q(0) = 0``
+        (Eq. 3.14); the measured value is reported either way.
     spec_flow_gain : float, optional
         Specified initial flow gain K_v (in^3/s) to compare with.
 
@@ -433,7 +509,17 @@ def identify_flow(
     per_run = np.array([p.flow for p in points])
     spool_pts = CONTROL_POINTS.copy()
     flow, extrapolated, spread = combine_flow_points(
-        spool_pts, per_run, allow_flat=allow_flat, source=", ".join(names)
+        spool_pts,
+        per_run,
+        allow_flat=allow_flat,
+        keep_null_flow=keep_null_flow,
+        source=", ".join(names),
+    )
+    i0 = int(np.argmin(np.abs(spool_pts)))
+    at_null = per_run[:, i0][np.isfinite(per_run[:, i0])]
+    null_flow = float(np.mean(at_null)) if at_null.size else None
+    null_error = (
+        float(np.std(at_null, ddof=1) / math.sqrt(at_null.size)) if at_null.size >= 2 else None
     )
     samples = np.array([p.samples for p in points]).sum(axis=0)
     method = (
@@ -447,6 +533,7 @@ def identify_flow(
         + (f" + K_a dP/dt + C_l P from {pressure} (Eq. 3.37)" if pressure else "")
         + f"; hinged local line within +-{half_width:g} of each control point, "
         f"at least {min_samples} samples"
+        + ("; measured flow kept at spool 0" if keep_null_flow else "; Q(0) = 0 (Eq. 3.14)")
     )
     prov = Provenance(", ".join(r.provenance.source for r in runs), None, method)
     curve = FlowCurve(spool_pts, flow, extrapolated, prov, allow_flat)
@@ -461,6 +548,9 @@ def identify_flow(
         spec_flow_gain=spec_flow_gain,
         method=method,
         curve=curve,
+        null_flow=null_flow,
+        null_flow_error=null_error,
+        null_flow_kept=keep_null_flow,
     )
 
 
@@ -494,6 +584,7 @@ def write_flow_table(
 
 
 __all__ = [
+    "SPOOL_LIMIT",
     "UNITS",
     "FlowResult",
     "RunFlowPoints",

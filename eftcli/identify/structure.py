@@ -22,7 +22,14 @@ objective has local minima where viscous and Coulomb decay trade off).
 Confidence intervals (95 %) come from the Jacobian at the solution:
 ``cov = s^2 (J^T J)^-1`` with ``s^2`` the residual variance; those of the damping ratio
 ``zeta = c / (2 sqrt(k m))`` and natural frequency by first-order propagation.  The
-residuals of a free vibration are correlated in time, so the intervals are indicative.
+residuals of a free vibration are correlated in time, so the intervals are indicative;
+their lower ends are cut at 0 (every fitted quantity is non-negative).
+
+Fit quality: the RMS residual is compared with the record's own noise, estimated from its
+fourth difference (:func:`noise_rms`); a ratio above :data:`RESIDUAL_NOISE_WARNING` means
+the model does not follow the record - typically a linear spring fitted to a motion beyond
+the precompression (Section 4.4) or the yield (Chapter 8), or a stiffness that does not
+match the record's period (``fit_mass`` absorbs that).  The spring: :func:`eftcli.identify.springs.spring_model`.
 With ``force`` the measured actuator force is the input ``F`` (Section 7.3.1; e.g. the
 table acceleration times the mass in Section 8.2); without it ``F = 0``.
 """
@@ -208,6 +215,25 @@ def _spring_params(spring: Any) -> tuple[int, float, float, float]:
     return _SPRING_CODES[kind], float(spring.stiffness), float(spring.stiffness_2), float(bp)
 
 
+def noise_rms(y: np.ndarray) -> float:
+    """RMS of the white measurement noise of a smooth record, units of ``y``.
+
+    From the fourth difference, which removes a slow response but keeps white noise
+    (variance 70 sigma^2), with a robust (median absolute deviation) scale.
+    """
+    d4 = np.diff(np.asarray(y, dtype=float), 4)
+    if d4.size < 5:
+        return 0.0
+    return 1.4826 * float(np.median(np.abs(d4 - np.median(d4)))) / math.sqrt(70.0)
+
+
+#: Residual-to-noise ratio above which the fitted model is reported as not following the record.
+RESIDUAL_NOISE_WARNING = 3.0
+#: Smallest noise used in that ratio, as a fraction of the record's peak (about the resolution
+#: of a 16-bit conversion): a noise-free synthetic record is judged against this instead.
+NOISE_FLOOR_FRACTION = 1e-4
+
+
 def simulate_sdof(
     *,
     mass: float,
@@ -305,6 +331,13 @@ class DampingResult:
         :func:`motion_end`).
     time, measured, fitted : numpy.ndarray
         s and response units (for the plot).
+    stiffness_2 : float or None
+        Second stiffness of the spring used, kip/in (``None`` for a linear spring).
+    breakpoint : float or None
+        Precompression or yield displacement of the spring used, in (``None`` for linear).
+    noise_rms : float
+        Measurement noise of the compared response estimated from the record
+        (:func:`noise_rms`), in or in/s.
     """
 
     damping_ratio: float
@@ -326,6 +359,26 @@ class DampingResult:
     time: np.ndarray = field(repr=False)
     measured: np.ndarray = field(repr=False)
     fitted: np.ndarray = field(repr=False)
+    stiffness_2: float | None = None
+    breakpoint: float | None = None
+    noise_rms: float = 0.0
+
+    @property
+    def residual_to_noise(self) -> float | None:
+        """RMS residual over the record's noise (about 1 when the model follows the record).
+
+        The noise is taken as at least :data:`NOISE_FLOOR_FRACTION` of the record's peak;
+        ``None`` for a record without samples.
+        """
+        floor = NOISE_FLOOR_FRACTION * float(np.max(np.abs(self.measured), initial=0.0))
+        noise = max(self.noise_rms, floor)
+        return self.rms_error / noise if noise > 0 else None
+
+    @property
+    def follows_record(self) -> bool:
+        """False when the residual exceeds :data:`RESIDUAL_NOISE_WARNING` x the noise."""
+        ratio = self.residual_to_noise
+        return ratio is None or ratio <= RESIDUAL_NOISE_WARNING
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready result (kip, in, s)."""
@@ -336,10 +389,14 @@ class DampingResult:
             "mass": self.mass,
             "weight": self.mass * G,
             "stiffness": self.stiffness,
+            "stiffness_2": self.stiffness_2,
+            "breakpoint": self.breakpoint,
             "natural_frequency_hz": self.natural_frequency_hz,
             "initial_displacement": self.initial_displacement,
             "initial_velocity": self.initial_velocity,
             "rms_error": self.rms_error,
+            "noise_rms": self.noise_rms,
+            "residual_to_noise": self.residual_to_noise,
             "confidence_95": self.confidence_95,
             "response": self.response,
             "fit_mass": self.fit_mass,
@@ -358,7 +415,10 @@ DAMPING_UNITS = {
     "mass": "kip*s^2/in",
     "weight": "kip",
     "stiffness": "kip/in",
+    "stiffness_2": "kip/in",
+    "breakpoint": "in",
     "natural_frequency_hz": "Hz",
+    "residual_to_noise": "-",
     "initial_displacement": "in",
     "initial_velocity": "in/s",
     "fit_duration": "s",
@@ -395,8 +455,7 @@ def motion_end(y: np.ndarray, dt: float, period: float) -> int:
     w = max(int(round(period / dt)), 2)
     if n < 2 * w + 5:
         return n
-    d4 = np.diff(y, 4)
-    sigma = 1.4826 * float(np.median(np.abs(d4 - np.median(d4)))) / math.sqrt(70.0)
+    sigma = noise_rms(y)
     ms = max(1, w // 6)  # running mean over a sixth of a period: noise / sqrt(ms)
     smooth = np.convolve(y, np.ones(ms) / ms, mode="valid")
     threshold = max(8.0 * sigma / math.sqrt(ms), 1e-3 * float(np.max(np.abs(y))))
@@ -461,7 +520,7 @@ def identify_damping(
         raise OptionError(f"mass {mass!r}: must be positive (kip*s^2/in)")
     if substeps < 1:
         raise OptionError(f"--substeps {substeps}: must be at least 1")
-    code, k, _, _ = _spring_params(spring)
+    code, k, k2, bp = _spring_params(spring)
     if not (k > 0 and math.isfinite(k)):
         raise OptionError(f"--stiffness {k!r}: must be positive (kip/in)")
     src = run.provenance.source
@@ -570,9 +629,10 @@ def identify_damping(
         cov = np.full((th.size, th.size), np.nan)
 
     def interval(value: float, grad: np.ndarray) -> list[float]:
+        # Every reported quantity is non-negative (the fit is bounded at 0): so is the band.
         var = float(grad @ cov @ grad)
         half = 1.96 * math.sqrt(var) if var >= 0 and math.isfinite(var) else math.nan
-        return [value - half, value + half]
+        return [max(value - half, 0.0) if math.isfinite(half) else math.nan, value + half]
 
     gz = np.zeros(th.size)
     gc = np.zeros(th.size)
@@ -619,15 +679,21 @@ def identify_damping(
         time=run.times()[:n],
         measured=y,
         fitted=fitted,
+        stiffness_2=None if code == 0 else k2,
+        breakpoint=None if code == 0 else bp,
+        noise_rms=noise_rms(y),
     )
 
 
 __all__ = [
     "DAMPING_UNITS",
     "STIFFNESS_UNITS",
+    "NOISE_FLOOR_FRACTION",
     "DampingResult",
     "StiffnessResult",
+    "RESIDUAL_NOISE_WARNING",
     "identify_damping",
     "identify_stiffness",
+    "noise_rms",
     "simulate_sdof",
 ]

@@ -26,6 +26,11 @@ Method
 4. **Thesis-style values** for comparison (Appendix 3, Eq. 2.34): the gain from the
    low-frequency asymptote of ``|H|``, the natural frequency at the 90-degree phase point,
    and ``zeta = 1 / (2 |H(f_90)| / K_s)``.
+
+Checks: the spool must stay within full opening (a channel in % or V needs ``--scale``),
+and the response must not be inverted (a phase beyond 90 degrees in the low-frequency
+band means the feedback has the opposite sign to the command); both are errors rather
+than a fit.  A relative fit error above :data:`FIT_ERROR_WARNING` is flagged by the CLI.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ import numpy as np
 
 from ..data import Run
 from ..errors import ConvergenceError, OptionError
+from .flow import SPOOL_LIMIT
 
 
 @dataclass(frozen=True)
@@ -144,6 +150,9 @@ class ValveResult:
             "segment_length": self.segment_length,
         }
 
+
+#: Relative RMS fit error above which the model is reported as not describing the data.
+FIT_ERROR_WARNING = 0.1
 
 #: Units of the keys of :meth:`ValveResult.to_dict`.
 UNITS = {
@@ -280,10 +289,26 @@ def identify_valve(
             f"{src}: only {int(used.sum())} frequency points up to {f_max:g} Hz have coherence "
             f">= {coherence_min:g}; need at least 6 (longer sweep or lower --coherence-min)"
         )
+    peak = float(np.max(np.abs(out)))
+    if peak > SPOOL_LIMIT:
+        raise OptionError(
+            f"{src}: {output!r} reaches {peak:.4g}, beyond full opening (1.0; limit "
+            f"{SPOOL_LIMIT:g}): is it in % or V?  Convert it to a fraction with --scale "
+            f"{output}=FACTOR (e.g. 0.1 for 10 V = full opening)"
+        )
     fg, hg = f[good], h[good]
     # Phase unwrapped along the coherent band, starting near zero at low frequency.
     phase = np.unwrap(np.angle(hg))
     low = fg <= max(min(5.0, f_max / 10.0), fg[0])
+    phase_low = float(np.degrees(np.median(np.angle(hg[low]))))
+    if abs(phase_low) > 90.0:
+        # A second-order valve lags by less than 90 degrees well below its natural
+        # frequency: a phase near 180 degrees there means the output is inverted.
+        raise OptionError(
+            f"{src}: {output!r} against {input!r} is inverted (phase {phase_low:.0f} deg below "
+            f"{fg[low][-1]:.3g} Hz); check the spool feedback polarity, or use --scale "
+            f"{output}=-1 if the sign convention of the recording differs"
+        )
     thesis_gain = float(np.median(np.abs(hg[low])))
     f90 = _phase_crossing(fg, phase, -0.5 * math.pi)
     if f90 is not None:
@@ -344,6 +369,7 @@ def identify_valve(
 
 
 __all__ = [
+    "FIT_ERROR_WARNING",
     "UNITS",
     "FrequencyResponse",
     "ValveResult",

@@ -45,6 +45,9 @@ def plot_valve(result: Any, path: str | os.PathLike[str], overwrite: bool = Fals
     sel = (f > 0) & (f <= f_top)
     ax_c.plot(f[sel], fr.coherence[sel], "-", color="C2")
     ax_c.axhline(result.coherence_min, color="0.7", lw=0.8, ls="--")
+    for ax in (ax_m, ax_p, ax_c):  # upper end of the model fit
+        ax.axvline(result.f_max, color="C0", lw=0.8, ls=":")
+    ax_c.text(result.f_max, 0.05, f" fit up to {result.f_max:g} Hz", color="C0", fontsize=7)
     ax_c.set_xlim(0, f_top)
     ax_c.set_ylim(0, 1.05)
     ax_c.set_ylabel("coherence (-)")
@@ -56,8 +59,9 @@ def plot_valve(result: Any, path: str | os.PathLike[str], overwrite: bool = Fals
 def plot_flow(result: Any, path: str | os.PathLike[str], overwrite: bool = False) -> Path:
     """Data points, per-run curves and the final flow curve (Fig. 4.8).  ``result`` is a
     :class:`eftcli.identify.flow.FlowResult`."""
-    fig, axes = new_figure(1, 1, squeeze=False)
-    ax = axes[0][0]
+    fig, (ax, ax_d) = new_figure(
+        2, 1, sharex=True, figsize=(8.0, 6.0), gridspec_kw={"height_ratios": [2, 1]}
+    )
     for i, r in enumerate(result.runs):
         step = max(1, r.spool_samples.size // 2000)
         ax.plot(
@@ -74,12 +78,29 @@ def plot_flow(result: Any, path: str | os.PathLike[str], overwrite: bool = False
     ext = result.extrapolated
     ax.plot(result.spool[ext], result.flow[ext], "ko", mfc="white", ms=5, label="extrapolated")
     ax.plot(result.spool[~ext], result.flow[~ext], "ko", ms=4)
-    ax.set_xlabel("spool opening (fraction)")
     ax.set_ylabel("no-load flow (in^3/s)")
     ax.set_xlim(-1.05, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title(f"Servovalve flow curve (initial gain {result.initial_gain:.4g} in^3/s)")
+    # Run-to-run scatter at each control point (Fig. 4.8): each run minus the curve.
+    for i, r in enumerate(result.runs):
+        ok = np.isfinite(r.flow)
+        ax_d.plot(
+            result.spool[ok], r.flow[ok] - result.flow[ok], "o-", ms=3, lw=0.6, color=f"C{i % 10}"
+        )
+    ax_d.axhline(0.0, color="k", lw=0.8)
+    if result.null_flow is not None and not result.null_flow_kept:
+        ax_d.annotate(
+            f"measured Q(0) = {result.null_flow:.2g} in^3/s (table: 0, Eq. 3.14)",
+            (0.0, 0.0),
+            xytext=(0.02, 0.92),
+            textcoords="axes fraction",
+            fontsize=7,
+        )
+    ax_d.set_xlabel("spool opening (fraction)")
+    ax_d.set_ylabel("run - curve (in^3/s)")
+    ax_d.grid(alpha=0.3)
     return save_figure(fig, path, overwrite)
 
 
@@ -104,8 +125,9 @@ def plot_stiffness(result: Any, path: str | os.PathLike[str], overwrite: bool = 
 
 def plot_damping(result: Any, path: str | os.PathLike[str], overwrite: bool = False) -> Path:
     """Measured and fitted free-vibration response (Fig. 4.11)."""
-    fig, axes = new_figure(1, 1, squeeze=False)
-    ax = axes[0][0]
+    fig, (ax, ax_r) = new_figure(
+        2, 1, sharex=True, figsize=(8.0, 5.0), gridspec_kw={"height_ratios": [2, 1]}
+    )
     unit = "in" if result.response == "displacement" else "in/s"
     ax.plot(result.time, result.measured, "-", color="0.4", lw=1.0, label="measured")
     ax.plot(
@@ -118,11 +140,22 @@ def plot_damping(result: Any, path: str | os.PathLike[str], overwrite: bool = Fa
             f"Eq. 3.38: zeta = {result.damping_ratio:.4f}, F_c = {result.friction * 1000:.3g} lb"
         ),
     )
-    ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{result.response} ({unit})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("Free vibration: measured and fitted")
+    ax.set_title(f"Free vibration: measured and fitted ({result.spring} spring)")
+    ax_r.plot(result.time, result.measured - result.fitted, "-", color="C0", lw=0.6)
+    for sign in (-1.0, 1.0):
+        ax_r.axhline(sign * 2.0 * result.noise_rms, color="0.6", lw=0.8, ls="--")
+    ratio = result.residual_to_noise
+    ax_r.set_title(
+        f"residual: RMS {result.rms_error:.3g} {unit}"
+        + ("" if ratio is None else f" = {ratio:.1f} x the record noise (dashed: +-2 sigma)"),
+        fontsize=8,
+    )
+    ax_r.set_xlabel("time (s)")
+    ax_r.set_ylabel(f"measured - fitted ({unit})")
+    ax_r.grid(alpha=0.3)
     return save_figure(fig, path, overwrite)
 
 
