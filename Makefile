@@ -57,10 +57,14 @@ help:
 # Every output goes under build/<name>/; every step records into build/<name>/campaign.h5
 # (with --store where the command has it, else with `eft store add`).  Each step leaves
 # a stamp build/<name>/.stamps/<step> ("ok" or "missing"), so make re-runs only the steps
-# downstream of a changed input.  A step whose eft command is not available in this
+# downstream of a changed input.  Each stamp also depends on build/<name>/.stamps/<step>.opts,
+# the step's eft command line, rewritten only when it changed: a changed option in
+# pipeline.mk or runs.mk re-runs that step and what is downstream of it.  A step whose eft command is not available in this
 # eftcli, or whose required input was not produced, is recorded as "missing" (the report
 # says "not run") and the chain goes on; a failing step (eft check exit 1: a capacity
-# limit exceeded) stops the chain before anything downstream is produced.
+# limit exceeded) stops the chain before anything downstream is produced.  A "missing"
+# step is re-tried when eftcli's commands may have changed (EFT_SOURCES newer than its
+# stamp: pyproject.toml or eftcli/cli/*.py, e.g. after a git pull that adds the command).
 # -------------------------------------------------------------------------------------
 PIPELINE ?= sdof-cart
 PIPELINE_DIR ?= pipelines/$(PIPELINE)
@@ -116,49 +120,59 @@ REHEARSE_UNITS := $(foreach u,rms_tracking_error=kip peak_tracking_error=kip pea
 
 # The flow table for the steps after `flow`: the identified one when it exists.
 FLOW_OPT = $$(test -f $(B)/flow.csv && echo --flow $(B)/flow.csv)
+FLOW_INPUT = $$(test -f $(B)/flow.csv && echo --input $(B)/flow.csv)
 
 demo: report
 	@echo "report: $(B)/report.html"
 
 system: $(S)/system
-$(S)/system: $(SYSTEM) | $(S)
+ARGS_system = $(SYSTEM)
+$(S)/system: $(SYSTEM) $(S)/system.opts | $(S)
 	@echo "[system] $(SYSTEM)"
 	@$(EFT) store add $(STORE) system $(SYSTEM) --input $(SYSTEM) >/dev/null
 	@echo ok > $@
 
 valve: $(S)/valve
-$(S)/valve: $(VALVE_RUN) | $(S)
-	$(call step,identify/valve,identify valve,$(VALVE_RUN) $(VALVE_OPTS) --out $(B)/valve.json --plot $(B)/valve.png --store $(STORE) --force)
+ARGS_valve = $(VALVE_RUN) $(VALVE_OPTS) --out $(B)/valve.json --plot $(B)/valve.png --store $(STORE) --force
+$(S)/valve: $(VALVE_RUN) $(S)/valve.opts | $(S)
+	$(call step,identify/valve,identify valve,$(ARGS_valve))
 
 flow: $(S)/flow
-$(S)/flow: $(FLOW_RUNS) $(SYSTEM) | $(S)
-	$(call step,identify/flow,identify flow,$(FLOW_RUNS) $(FLOW_OPTS) --out $(B)/flow.csv --plot $(B)/flow.png --store $(STORE) --force)
+ARGS_flow = $(FLOW_RUNS) $(FLOW_OPTS) --out $(B)/flow.csv --plot $(B)/flow.png --store $(STORE) --force
+$(S)/flow: $(FLOW_RUNS) $(SYSTEM) $(S)/flow.opts | $(S)
+	$(call step,identify/flow,identify flow,$(ARGS_flow))
 
 structure: $(S)/stiffness $(S)/damping
-$(S)/stiffness: $(STATIC_RUN) | $(S)
-	$(call step,identify/stiffness,identify stiffness,$(STATIC_RUN) $(STIFFNESS_OPTS) --out $(B)/stiffness.json --plot $(B)/stiffness.png --store $(STORE) --force)
+ARGS_stiffness = $(STATIC_RUN) $(STIFFNESS_OPTS) --out $(B)/stiffness.json --plot $(B)/stiffness.png --store $(STORE) --force
+$(S)/stiffness: $(STATIC_RUN) $(S)/stiffness.opts | $(S)
+	$(call step,identify/stiffness,identify stiffness,$(ARGS_stiffness))
 
 # The damping fit takes the stiffness just identified (Section 4.4: k from the static test).
 STIFFNESS_VALUE = $$($(PY) -c "import json,sys; print(json.load(open(sys.argv[1]))['stiffness'])" $(B)/stiffness.json)
-$(S)/damping: $(FREEVIB_RUN) $(S)/stiffness $(SYSTEM) | $(S)
-	$(call step,identify/damping,identify damping,$(FREEVIB_RUN) $(DAMPING_OPTS) --stiffness $(STIFFNESS_VALUE) --out $(B)/damping.json --plot $(B)/damping.png --store $(STORE) --force,,$(B)/stiffness.json)
+ARGS_damping = $(FREEVIB_RUN) $(DAMPING_OPTS) --stiffness $(STIFFNESS_VALUE) --out $(B)/damping.json --plot $(B)/damping.png --store $(STORE) --force
+$(S)/damping: $(FREEVIB_RUN) $(S)/stiffness $(SYSTEM) $(S)/damping.opts | $(S)
+	$(call step,identify/damping,identify damping,$(ARGS_damping),,$(B)/stiffness.json)
 
 gain: $(S)/gain
-$(S)/gain: $(SYSTEM) | $(S)
-	$(call step,design/gain,design gain,--config $(SYSTEM) $(GAIN_OPTS) --out $(B)/gain.json --plot $(B)/gain.png --store $(STORE) --force)
+ARGS_gain = --config $(SYSTEM) $(GAIN_OPTS) --out $(B)/gain.json --plot $(B)/gain.png --store $(STORE) --force
+$(S)/gain: $(SYSTEM) $(S)/gain.opts | $(S)
+	$(call step,design/gain,design gain,$(ARGS_gain))
 
 flow-test: $(S)/flow-test
-$(S)/flow-test: $(SYSTEM) | $(S)
-	$(call step,design/flow-test,design flow-test,--config $(SYSTEM) $(FLOWTEST_OPTS) --out $(B)/flow_test.json --store $(STORE) --force)
+ARGS_flow-test = --config $(SYSTEM) $(FLOWTEST_OPTS) --out $(B)/flow_test.json --store $(STORE) --force
+$(S)/flow-test: $(SYSTEM) $(S)/flow-test.opts | $(S)
+	$(call step,design/flow-test,design flow-test,$(ARGS_flow-test))
 
 # Commands: one rule set per entry of COMMANDS (runs.mk): CMD_<name> is the eft
 # command line (make-command or make-sweep) and CMD_<name>_INPUTS the files it reads.
 define COMMAND_RULES
-$(S)/command-$(1): $$(CMD_$(1)_INPUTS) $(P)/runs.mk | $(S) $(B)/commands
+ARGS_command-$(1) = $$(CMD_$(1)) --out $(B)/commands/$(1).txt --plot $(B)/commands/$(1).png --force
+$(S)/command-$(1): $$(CMD_$(1)_INPUTS) $(S)/command-$(1).opts | $(S) $(B)/commands
 	$$(call step,commands/$(1),$$(word 1,$$(CMD_$(1))),$$(wordlist 2,99,$$(CMD_$(1))) --out $(B)/commands/$(1).txt --plot $(B)/commands/$(1).png --force,$(B)/commands/$(1).txt $$(addprefix --input ,$$(CMD_$(1)_INPUTS)))
 
 # "Match Test and Equipment Capacity": exit 1 (a limit exceeded) stops the chain here.
-$(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) | $(S)
+ARGS_check-$(1) = $(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(CHECK_OPTS) --out $(B)/check-$(1).json --force
+$(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) $(S)/check-$(1).opts | $(S)
 	@if ! $(EFT) check --help >/dev/null 2>&1 || [ ! -f $(B)/commands/$(1).txt ]; then \
 	  echo "[check/$(1)] eft check or the command file is not available: recorded as not run"; \
 	  $(EFT) store add $(STORE) check/$(1) --status missing --note "eft check or commands/$(1).txt not available" >/dev/null && echo missing > $$@; \
@@ -175,8 +189,9 @@ $(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) | $(S)
 	fi
 
 # Rehearse the test on the simulated system with the nonlinear compensation (Section 6.4).
-$(S)/rehearse-$(1): $(S)/check-$(1) $(S)/flow $(SYSTEM) | $(S) $(B)/rehearse
-	$$(call step,rehearse/$(1),simulate,$(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(REHEARSE_OPTS) --out $(B)/rehearse/$(1).h5 --plot $(B)/rehearse/$(1).png --force,$(B)/rehearse/$(1).h5 --max-rows 20000 $(REHEARSE_UNITS) --input $(B)/commands/$(1).txt --input $(SYSTEM),$(B)/commands/$(1).txt)
+ARGS_rehearse-$(1) = $(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(REHEARSE_OPTS) --out $(B)/rehearse/$(1).h5 --plot $(B)/rehearse/$(1).png --force
+$(S)/rehearse-$(1): $(S)/check-$(1) $(S)/flow $(SYSTEM) $(S)/rehearse-$(1).opts | $(S) $(B)/rehearse
+	$$(call step,rehearse/$(1),simulate,$$(ARGS_rehearse-$(1)),$(B)/rehearse/$(1).h5 --max-rows 20000 $(REHEARSE_UNITS) --input $(B)/commands/$(1).txt --input $(SYSTEM) $$(FLOW_INPUT),$(B)/commands/$(1).txt)
 endef
 $(foreach c,$(COMMANDS),$(eval $(call COMMAND_RULES,$(c))))
 
@@ -184,14 +199,17 @@ commands: $(COMMANDS:%=$(S)/command-%)
 check: $(COMMANDS:%=$(S)/check-%)
 
 header: $(S)/header
-$(S)/header: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S)
-	$(call step,export/header,export header,$(B)/flow.csv --config $(SYSTEM) --out $(B)/eft_nonlinear.h --force,$(B)/eft_nonlinear.h --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
+ARGS_header = $(B)/flow.csv --config $(SYSTEM) --out $(B)/eft_nonlinear.h --force
+$(S)/header: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) $(S)/header.opts | $(S)
+	$(call step,export/header,export header,$(ARGS_header),$(B)/eft_nonlinear.h --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
 
 compensator: $(S)/compensation $(S)/compensator
-$(S)/compensation: $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S)
-	$(call step,design/compensation,design compensation,--config $(SYSTEM) --out $(B)/compensation.json --store $(STORE) --force)
-$(S)/compensator: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) | $(S) $(B)/compensator
-	$(call step,export/compensator,export compensator,--config $(SYSTEM) --flow $(B)/flow.csv --out-dir $(B)/compensator --force,$$(ls $(B)/compensator/* 2>/dev/null) --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
+ARGS_compensation = --config $(SYSTEM) --out $(B)/compensation.json --store $(STORE) --force
+$(S)/compensation: $(SYSTEM) $(COMMANDS:%=$(S)/check-%) $(S)/compensation.opts | $(S)
+	$(call step,design/compensation,design compensation,$(ARGS_compensation))
+ARGS_compensator = --config $(SYSTEM) --flow $(B)/flow.csv --out-dir $(B)/compensator --force
+$(S)/compensator: $(S)/flow $(SYSTEM) $(COMMANDS:%=$(S)/check-%) $(S)/compensator.opts | $(S) $(B)/compensator
+	$(call step,export/compensator,export compensator,$(ARGS_compensator),$$(ls $(B)/compensator/* 2>/dev/null) --input $(B)/flow.csv --input $(SYSTEM),$(B)/flow.csv)
 
 rehearse: $(COMMANDS:%=$(S)/rehearse-%)
 
@@ -199,8 +217,28 @@ STEP_STAMPS = $(S)/system $(S)/valve $(S)/flow $(S)/stiffness $(S)/damping $(S)/
 	$(S)/flow-test $(S)/header $(S)/compensation $(S)/compensator \
 	$(COMMANDS:%=$(S)/command-%) $(COMMANDS:%=$(S)/check-%) $(COMMANDS:%=$(S)/rehearse-%)
 
+# The option files: $(S)/<stamp>.opts holds the step's command line and is rewritten (when
+# make reads this file, before it compares dates) only when that line changed.
+same = $(and $(findstring x$(1)x,x$(2)x),$(findstring x$(2)x,x$(1)x))
+track = $(if $(call same,$(strip $(file <$(S)/$(1).opts)),$(strip $(2))),,$(file >$(S)/$(1).opts,$(strip $(2))))
+NON_PIPELINE_GOALS := venv test lint format bench clean help clean-pipeline sample-data
+ifneq ($(filter-out $(NON_PIPELINE_GOALS),$(or $(MAKECMDGOALS),$(.DEFAULT_GOAL))),)
+ifneq ($(wildcard $(P)/pipeline.mk),)
+$(shell mkdir -p $(S))
+$(foreach s,$(patsubst $(S)/%,%,$(STEP_STAMPS)),$(call track,$(s),$(ARGS_$(s))))
+endif
+endif
+$(S)/%.opts: ;
+
+# A step recorded as "missing" is re-tried when eftcli's command set may have changed.
+EFT_SOURCES ?= pyproject.toml $(wildcard eftcli/cli/*.py)
+MISSING_STAMPS := $(foreach f,$(filter-out %.opts,$(wildcard $(S)/*)),$(if $(filter missing,$(file <$(f))),$(f)))
+$(MISSING_STAMPS): $(EFT_SOURCES)
+
+# The report is rebuilt when a step changed, and when eftcli's report code changed.
+REPORT_SOURCES ?= $(wildcard eftcli/report*.py eftcli/plots/report.py)
 report: $(B)/report.html
-$(B)/report.html: $(STEP_STAMPS) | $(S)
+$(B)/report.html: $(STEP_STAMPS) $(REPORT_SOURCES) | $(S)
 	@echo "[report] eft report $(STORE) --out $@"
 	@$(EFT) report $(STORE) --out $@ --force
 

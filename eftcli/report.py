@@ -1,12 +1,8 @@
 """The campaign report: one self-contained HTML file a lab can put in its test log.
 
 Built from the campaign file alone (:mod:`eftcli.store`): the system, each Appendix 3
-step's result with units, provenance and a thesis-style figure, warnings first:
-
-* structural damping below 2% of critical (Section 8.5.2, Appendix 3);
-* spool openings above 60% (Appendix 3 "Match Test and Equipment Capacity");
-* stale steps: an input's SHA-256 differs from the one recorded when the step ran;
-* failed steps (e.g. a capacity check that exceeded a limit).
+step's result with units, provenance and a thesis-style figure, warnings first (listed in
+:mod:`eftcli.report_findings`).
 
 A step that was never recorded, or was recorded as ``missing`` (its command was not
 available), appears as "not run" - never with invented values.  Where a figure needs
@@ -28,12 +24,17 @@ import numpy as np
 
 from . import report_html as H
 from ._version import __version__
+from .report_findings import (
+    COMPARE_TOLERANCE,
+    MAX_SPOOL,
+    MIN_DAMPING_RATIO,
+    Finding,
+    comparisons,
+    find_table,
+    findings,
+    num,
+)
 from .store import Version, current_versions, utc_now
-
-#: Structural damping below which EFT is not recommended (Section 8.5.2, Appendix 3).
-MIN_DAMPING_RATIO = 0.02
-#: Spool opening above which a test is too demanding (Appendix 3), fraction.
-MAX_SPOOL = 0.60
 
 #: The Appendix 3 steps in report order: (step or prefix*, title).
 STEPS: tuple[tuple[str, str], ...] = (
@@ -51,18 +52,6 @@ STEPS: tuple[tuple[str, str], ...] = (
     ("export/compensator", "Portable compensator (C99)"),
     ("rehearse/*", "Rehearsal on the simulated test system"),
 )
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One warning of the report: ``level`` error|warning|info, the step, the message."""
-
-    level: str
-    step: str
-    message: str
-
-    def to_dict(self) -> dict[str, str]:
-        return {"level": self.level, "step": self.step, "message": self.message}
 
 
 @dataclass(frozen=True)
@@ -103,28 +92,8 @@ class Report:
 
 
 # -- helpers ---------------------------------------------------------------------------
-def _num(value: Any) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    return float(value) if math.isfinite(float(value)) else None
-
-
 def _slug(step: str) -> str:
     return "s-" + "".join(c if c.isalnum() else "-" for c in step)
-
-
-def _walk_numbers(obj: Any, prefix: str = "") -> list[tuple[str, float]]:
-    out: list[tuple[str, float]] = []
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out.extend(_walk_numbers(v, f"{prefix}.{k}" if prefix else str(k)))
-    elif isinstance(obj, list) and obj and isinstance(obj[0], dict):
-        for i, v in enumerate(obj):
-            name = v.get("name", v.get("check", i)) if isinstance(v, dict) else i
-            out.extend(_walk_numbers(v, f"{prefix}[{name}]"))
-    elif (x := _num(obj)) is not None:
-        out.append((prefix, x))
-    return out
 
 
 def _input_columns(
@@ -148,13 +117,6 @@ def _input_columns(
     return None
 
 
-def _find_table(v: Version, columns: tuple[str, ...]) -> dict[str, np.ndarray] | None:
-    for cols in v.tables.values():
-        if all(c in cols for c in columns):
-            return cols
-    return None
-
-
 def _system_html(v: Version) -> str:
     derived = set(v.result.get("derived_keys", []))
     rows = [
@@ -162,41 +124,42 @@ def _system_html(v: Version) -> str:
         for k, val in v.result.items()
         if k != "derived_keys"
     ]
-    return H.table(rows, ("quantity", "value", "unit", "source"))
-
-
-#: Identified value -> system-file key it should match: (step, result key, system key, unit).
-COMPARED: tuple[tuple[str, str, str, str], ...] = (
-    ("identify/valve", "gain", "servovalve.gain", "1/V"),
-    ("identify/valve", "delay_ms", "servovalve.delay", "ms"),
-    ("identify/flow", "initial_flow_gain", "servovalve.flow_gain", "in^3/s"),
-    ("identify/stiffness", "stiffness", "structure.stiffness", "kip/in"),
-    ("identify/damping", "damping_ratio", "structure.damping_ratio", "-"),
-    ("identify/damping", "friction", "structure.friction", "kip"),
-    ("identify/damping", "mass", "structure.mass", "kip*s^2/in"),
-)
+    return "<h3>The system file</h3>" + H.table(rows, ("quantity", "value", "unit", "source"))
 
 
 def _comparison_html(versions: dict[str, Version]) -> str:
     """Identified values against the system file the later steps used."""
-    system = versions.get("system")
-    if system is None:
-        return ""
-    rows = []
-    for step, key, skey, unit in COMPARED:
-        v = versions.get(step)
-        got = _num(v.result.get(key)) if v is not None and v.status == "ok" else None
-        ref = _num(system.result.get(skey))
-        if got is None or ref is None:
-            continue
-        if skey == "servovalve.delay":
-            ref *= 1000.0  # s -> ms
-        diff = f"{100 * (got - ref) / ref:+.1f}%" if ref != 0 else "-"
-        rows.append((f"{step}: {key}", got, skey, ref, unit, diff))
+    rows = [
+        (
+            f"{c.step}: {c.key}",
+            c.identified,
+            c.system_key,
+            c.system_value,
+            c.unit,
+            f"{c.difference:+.4g}",
+            "-" if c.relative is None else f"{100 * c.relative:+.1f}%",
+        )
+        for c in comparisons(versions)
+    ]
     if not rows:
         return ""
-    return "<h3>Identified values against the system file</h3>" + H.table(
-        rows, ("identified", "value", "system file", "value", "unit", "difference")
+    return (
+        "<h3>Identified values against the system file</h3>"
+        '<p class="small">The design, check and rehearsal steps read the system file, not the '
+        "identified values; difference = identified - system file (in the unit shown), "
+        "relative = difference / system file value.</p>"
+        + H.table(
+            rows,
+            (
+                "identified",
+                "value",
+                "system file",
+                "value",
+                "unit",
+                "difference",
+                "relative",
+            ),
+        )
     )
 
 
@@ -206,12 +169,10 @@ def _gain_html(v: Version) -> str:
     col = r.get("routh_first_column")
     if isinstance(col, list) and col:
         n = len(col)
-        rows = [
-            (f"s^{n - 1 - i}", c, "+" if (_num(c) or 0) > 0 else "-") for i, c in enumerate(col)
-        ]
+        rows = [(f"s^{n - 1 - i}", c, "+" if (num(c) or 0) > 0 else "-") for i, c in enumerate(col)]
         out += f"<h3>Routh array, first column at G_p = {H.esc(H.fmt(r.get('p_gain')))}</h3>"
         out += H.table(rows, ("row", "first column", "sign"))
-    gmax, gp = _num(r.get("max_p_gain")), _num(r.get("p_gain"))
+    gmax, gp = num(r.get("max_p_gain")), num(r.get("p_gain"))
     if gmax and gp is not None:
         out += (
             f"<p>P-gain margin: (G_p,max - G_p) / G_p,max = ({H.fmt(gmax)} - {H.fmt(gp)}) / "
@@ -246,9 +207,12 @@ def _result_html(v: Version, skip: tuple[str, ...] = ()) -> str:
     """Result values as a table; lists of records as tables; large objects folded away."""
     scalars, lists, folded = [], [], []
     hide_text = "checks" in v.result
+    columns = {c: len(a) for cols in v.tables.values() for c, a in cols.items()}
     for key, val in v.result.items():
         if key in skip or (hide_text and key.endswith("_text")):
             continue
+        if isinstance(val, list) and len(val) > 8 and columns.get(key) == len(val):
+            continue  # shown as a column of the step's table below
         if isinstance(val, dict) and len(val) > 6:  # e.g. a simulation's plant parameters
             rows = [(k, x, "") for k, x in _flatten(val).items()]
             folded.append((key, rows))
@@ -259,12 +223,16 @@ def _result_html(v: Version, skip: tuple[str, ...] = ()) -> str:
             elif isinstance(x, str) and ("\n" in x and len(x) > 80):
                 lists.append((k, x))
             else:
-                scalars.append((k, x, v.units.get(k, "")))
+                unit = v.units.get(k, "")
+                if not unit and k.startswith("confidence_95."):
+                    unit = v.units.get(k.split(".", 1)[1], "")
+                scalars.append((k, x, unit))
     out = H.table(scalars, ("quantity", "value", "unit")) if scalars else ""
     for k, val in lists:
         out += f"<h3>{H.esc(k)}</h3>"
         if isinstance(val, str):
-            out += H.pre(val)
+            n = val.count("\n") + 1
+            out += H.folded(f"{n} lines (click to show; shown when printed)", H.pre(val))
         else:
             cols = list(dict.fromkeys(c for r in val for c in r))
             out += H.table([[r.get(c, "") for c in cols] for r in val], cols)
@@ -331,16 +299,16 @@ def _fig_valve(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple
 
     r = v.result
     g, fn, z = (
-        _num(r.get("gain")),
-        _num(r.get("natural_frequency_hz")),
-        _num(r.get("damping_ratio")),
+        num(r.get("gain")),
+        num(r.get("natural_frequency_hz")),
+        num(r.get("damping_ratio")),
     )
     if g is None or fn is None or z is None:
         return []
-    data = _find_table(v, ("frequency",))
+    data = find_table(v, ("frequency",))
     return [
         (
-            P.valve_bode(g, fn, z, data),
+            P.valve_bode(g, fn, z, data, f_fit=num(r.get("f_max_hz"))),
             "Servovalve frequency response and fitted Eq. (A3.4) model (Fig. A3.1)",
         )
     ]
@@ -349,7 +317,7 @@ def _fig_valve(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple
 def _fig_flow(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
-    t = _find_table(v, ("spool", "flow"))
+    t = find_table(v, ("spool", "flow"))
     if t is None:
         return []
     skip = {"spool", "flow", "extrapolated", "samples", "spread"}
@@ -360,7 +328,12 @@ def _fig_flow(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[
     }
     return [
         (
-            P.flow_curve(np.asarray(t["spool"], float), np.asarray(t["flow"], float), runs),
+            P.flow_curve(
+                np.asarray(t["spool"], float),
+                np.asarray(t["flow"], float),
+                runs,
+                num(v.result.get("initial_flow_gain")),
+            ),
             "No-load flow curve: per-run points and mean curve (Fig. 4.8, Table A3.1)",
         )
     ]
@@ -369,15 +342,15 @@ def _fig_flow(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[
 def _fig_stiffness(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
-    k = _num(v.result.get("stiffness"))
+    k = num(v.result.get("stiffness"))
     if k is None:
         return []
-    data = _find_table(v, ("displacement", "force")) or _input_columns(
+    data = find_table(v, ("displacement", "force")) or _input_columns(
         v, base, ("displacement", "force")
     )
     xmax = float(np.max(np.abs(data["displacement"]))) if data else 1.0
     x = np.linspace(-xmax, xmax, 101)
-    k2, x0 = _num(v.result.get("stiffness_2")), _num(v.result.get("precompression"))
+    k2, x0 = num(v.result.get("stiffness_2")), num(v.result.get("precompression"))
     if k2 is not None and x0 is not None:
         y = np.where(np.abs(x) <= x0, k * x, np.sign(x) * (k * x0 + k2 * (np.abs(x) - x0)))
         label = f"bilinear fit k = {k:.4g}, k2 = {k2:.4g} kip/in, x0 = {x0:.3g} in"
@@ -400,13 +373,13 @@ def _fig_damping(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tup
     from .plots import report as P
 
     for col in ("displacement", "velocity"):
-        data = _find_table(v, ("time", col)) or _input_columns(v, base, ("time", col))
+        data = find_table(v, ("time", col)) or _input_columns(v, base, ("time", col))
         if data is not None:
             break
     if data is None:
         return []
     t, y = data["time"], data[col]
-    z, fn = _num(v.result.get("damping_ratio")), _num(v.result.get("natural_frequency_hz"))
+    z, fn = num(v.result.get("damping_ratio")), num(v.result.get("natural_frequency_hz"))
     env = None
     if z is not None and fn is not None:
         env = (
@@ -415,9 +388,12 @@ def _fig_damping(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tup
             * np.exp(-z * 2 * np.pi * fn * (t - t[0])),
         )
     unit = "in" if col == "displacement" else "in/s"
+    fit = num(v.result.get("fit_duration"))
     return [
         (
-            P.free_vibration(t, y, env, f"{col}, {unit}"),
+            P.free_vibration(
+                t, y, env, f"{col}, {unit}", None if fit is None else float(t[0]) + fit
+            ),
             "Free vibration and the fitted viscous decay (Fig. 4.11)",
         )
     ]
@@ -450,7 +426,7 @@ def _fig_gain(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[
 def _fig_command(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
-    t = _find_table(v, ("time", "force"))
+    t = find_table(v, ("time", "force"))
     if t is None:
         return []
     return [
@@ -464,7 +440,7 @@ def _fig_command(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tup
 def _fig_rehearse(v: Version, base: Path | None, ctx: dict[str, Any]) -> list[tuple[bytes, str]]:
     from .plots import report as P
 
-    t = _find_table(v, ("time", "command", "force"))
+    t = find_table(v, ("time", "command", "force"))
     if t is None:
         return []
     spool = np.asarray(t["spool"], float) if "spool" in t else None
@@ -494,80 +470,6 @@ FIGURES: dict[str, Figure] = {
 
 
 # -- warnings ----------------------------------------------------------------------------
-def _findings(versions: dict[str, Version], base: Path | None) -> list[Finding]:
-    out: list[Finding] = []
-    for step, v in versions.items():
-        if v.status == "failed":
-            failed = [
-                f"{c.get('name')} {H.fmt(c.get('value'))} {c.get('unit', '')} (limit {H.fmt(c.get('limit'))})"
-                for c in v.result.get("checks", [])
-                if isinstance(c, dict) and c.get("passed") is False
-            ]
-            why = "; ".join(failed) or v.note or "see its section"
-            out.append(Finding("error", step, f"{step} FAILED: {why}"))
-    for step in ("system", "identify/damping"):
-        v = versions.get(step)
-        key = "structure.damping_ratio" if step == "system" else "damping_ratio"
-        z = _num(v.result.get(key)) if v else None
-        if z is not None and z < MIN_DAMPING_RATIO:
-            out.append(
-                Finding(
-                    "warning",
-                    step,
-                    f"structural damping {100 * z:.2f}% of critical is below "
-                    f"{100 * MIN_DAMPING_RATIO:.0f}%: the test system may become unstable (Section 8.5.2)",
-                )
-            )
-    gain = versions.get("design/gain")
-    if gain is not None and gain.result.get("stable") is False:
-        out.append(
-            Finding(
-                "warning",
-                "design/gain",
-                (
-                    f"controller P gain {H.fmt(gain.result.get('p_gain'))} exceeds the Routh limit "
-                    f"{H.fmt(gain.result.get('max_p_gain'))} of the linear model (Section 4.5, Appendix 3); "
-                    "the D gain and leakage must provide the margin"
-                ),
-            )
-        )
-    for step, v in versions.items():  # spool demand: capacity checks and rehearsals only
-        if not step.startswith(("check", "rehearse/")):
-            continue
-        peaks = []
-        if step.startswith("rehearse/") and (t := _find_table(v, ("spool",))) is not None:
-            peaks.append(
-                ("simulated spool", float(np.nanmax(np.abs(np.asarray(t["spool"], float)))))
-            )
-        for key, x in _walk_numbers(v.result):
-            low = key.lower()
-            last = low.rsplit(".", 1)[-1]
-            if "spool" in low and last not in ("limit", "margin", "time", "passed"):
-                peaks.append((key, abs(x)))
-        for key, x in peaks:
-            if x > MAX_SPOOL:
-                out.append(
-                    Finding(
-                        "warning",
-                        step,
-                        f"{key}: spool opening {100 * x:.0f}% exceeds "
-                        f"{100 * MAX_SPOOL:.0f}% (Appendix 3)",
-                    )
-                )
-    for step, v in versions.items():
-        for s in v.stale_inputs(base):
-            now = "is gone" if s.current == "missing" else "changed"
-            out.append(
-                Finding(
-                    "warning",
-                    step,
-                    f"stale: input {s.path} {now} since {step} ran "
-                    f"(SHA-256 {s.recorded[:12]} then, {s.current[:12]} now): re-run make",
-                )
-            )
-    return out
-
-
 # -- sections ----------------------------------------------------------------------------
 def _section(
     step: str, title: str, v: Version | None, base: Path | None, ctx: dict[str, Any]
@@ -596,7 +498,7 @@ def _section(
             f"<p><b>FAILED</b>: {H.esc(v.note or 'the step reported a failure (see below)')}</p>"
         )
     if step == "system":
-        body += _system_html(v) + _comparison_html(ctx.get("versions", {}))
+        body += _comparison_html(ctx.get("versions", {})) + _system_html(v)
     elif step == "design/gain":
         body += _result_html(
             v,
@@ -666,10 +568,10 @@ def build_report(
     system = versions.get("system")
     ctx: dict[str, Any] = {}
     if system is not None and system.status != "missing":
-        ctx["fn"] = _num(system.result.get("natural_frequency_hz"))
-        ctx["p_gain"] = _num(system.result.get("controller.p_gain"))
+        ctx["fn"] = num(system.result.get("natural_frequency_hz"))
+        ctx["p_gain"] = num(system.result.get("controller.p_gain"))
     ctx["versions"] = versions
-    findings = _findings(versions, base_dir)
+    found = findings(versions, base_dir)
     parts: list[str] = []
     summaries: list[SectionSummary] = []
     nav: list[tuple[str, str]] = [("warnings", "Warnings")]
@@ -700,12 +602,10 @@ def build_report(
         summaries.append(summ)
     not_run = [s.step for s in summaries if s.status == "not run"]
     if not_run:
-        findings.append(
-            Finding("info", "-", f"{len(not_run)} step(s) not run: {', '.join(not_run)}")
-        )
+        found.append(Finding("info", "-", f"{len(not_run)} step(s) not run: {', '.join(not_run)}"))
     items = "".join(
         f'<li class="{f.level}">{H.esc(f.level)}: [{H.esc(f.step)}] {H.esc(f.message)}</li>'
-        for f in findings
+        for f in found
     )
     warn = (
         f'<section class="step" id="warnings" data-step="warnings"><h2>Warnings</h2>'
@@ -717,7 +617,15 @@ def build_report(
         f" &middot; {len(versions)} steps recorded &middot; units: kip, in, s, ksi, in^3/s"
     )
     doc = H.page(name, meta, nav, warn + "".join(parts))
-    return Report(doc, tuple(summaries), tuple(findings), str(store))
+    return Report(doc, tuple(summaries), tuple(found), str(store))
 
 
-__all__ = ["MAX_SPOOL", "MIN_DAMPING_RATIO", "Finding", "Report", "SectionSummary", "build_report"]
+__all__ = [
+    "COMPARE_TOLERANCE",
+    "MAX_SPOOL",
+    "MIN_DAMPING_RATIO",
+    "Finding",
+    "Report",
+    "SectionSummary",
+    "build_report",
+]

@@ -24,16 +24,26 @@ th{background:#eee} td.num{text-align:right;font-family:DejaVu Sans Mono,monospa
 ul.warnings li{margin:.2em 0} li.error{color:#b00020;font-weight:bold} li.warning{color:#8a4b00} li.info{color:#333}
 pre{background:#f6f6f6;border:1px solid #ddd;padding:.5em;font-size:.78em;overflow-x:auto}
 img{max-width:100%;border:1px solid #ddd;margin:.3em 0}
+div.tw{max-width:100%;overflow-x:auto} table.dense{font-size:.74em} table.dense td,table.dense th{padding:.1em .3em}
+details>summary{cursor:pointer;margin:.4em 0}
+@media print{div.tw{overflow:visible} details>*{display:block}}
 nav a{margin-right:.8em;font-size:.85em}
 """
 
-# Marks every image that decoded (naturalWidth > 0), so a headless browser's DOM dump shows it.
+# Marks every image that decoded (naturalWidth > 0) and is laid out on the page, and every
+# section laid out with its heading, so a headless browser's DOM dump shows what rendered.
 SCRIPT = """
 window.addEventListener('load', function () {
   var imgs = document.querySelectorAll('img'); var ok = 0;
-  imgs.forEach(function (im) { var r = im.complete && im.naturalWidth > 0;
+  imgs.forEach(function (im) { var b = im.getBoundingClientRect();
+    var r = im.complete && im.naturalWidth > 0 && b.width > 50 && b.height > 50;
     im.setAttribute('data-rendered', r ? 'yes' : 'no'); if (r) { ok += 1; } });
   document.body.setAttribute('data-images', imgs.length + ':' + ok);
+  var secs = document.querySelectorAll('section.step'); var shown = 0;
+  secs.forEach(function (s) { var h = s.querySelector('h2');
+    var r = s.offsetHeight > 0 && h !== null && h.offsetHeight > 0 && h.textContent.length > 0;
+    s.setAttribute('data-shown', r ? 'yes' : 'no'); if (r) { shown += 1; } });
+  document.body.setAttribute('data-sections', secs.length + ':' + shown);
 });
 """
 
@@ -45,7 +55,9 @@ def esc(value: Any) -> str:
 
 def fmt(value: Any, digits: int = 5) -> str:
     """A value for a table cell: numbers to ``digits`` significant digits, lists as JSON."""
-    if isinstance(value, bool) or value is None:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
         return str(value)
     if isinstance(value, int):
         return str(value)
@@ -70,7 +82,11 @@ def table(rows: Iterable[Sequence[Any]], columns: Sequence[str], caption: str = 
     head = "".join(f"<th>{esc(c)}</th>" for c in columns)
     body = "".join("<tr>" + "".join(_cell(v) for v in row) + "</tr>" for row in rows)
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""
-    return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    cls = ' class="dense"' if len(columns) > 8 else ""
+    return (
+        f'<div class="tw"><table{cls}>{cap}<thead><tr>{head}</tr></thead>'
+        f"<tbody>{body}</tbody></table></div>"
+    )
 
 
 def image(png: bytes, alt: str) -> str:
@@ -94,6 +110,11 @@ def badge(status: str) -> str:
 def pre(text: str) -> str:
     """Preformatted text (e.g. a command's printed summary)."""
     return f"<pre>{esc(text)}</pre>"
+
+
+def folded(summary: str, inner_html: str) -> str:
+    """A collapsed block (``<details>``) with a one-line summary; opened when printed."""
+    return f"<details><summary>{esc(summary)}</summary>{inner_html}</details>"
 
 
 def page(title: str, meta: str, nav: Sequence[tuple[str, str]], body: str) -> str:

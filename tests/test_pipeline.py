@@ -38,14 +38,14 @@ CMD_small_INPUTS := {d}/record.at2 $(SYSTEM)
 
 
 def _pipeline(
-    tmp_path: Path, amplitude: float = 1.0, commands: str = "big small"
+    tmp_path: Path, amplitude: float = 1.0, commands: str = "big small", options: str = ""
 ) -> tuple[Path, list[str]]:
     pipe, data, build = tmp_path / "pipe", tmp_path / "data", tmp_path / "build"
     pipe.mkdir()
     data.mkdir()
     shutil.copy(SYSTEM, pipe / "system.toml")
     (pipe / "runs.mk").write_text(RUNS.format(d=data, amp=amplitude, commands=commands))
-    (pipe / "pipeline.mk").write_text("include $(P)/runs.mk\nDAMPING_OPTS := --weight 15.5\n")
+    _options(pipe, options)
     for name in (
         "valve.csv",
         "flow_1in.csv",
@@ -63,8 +63,16 @@ def _pipeline(
         f"PIPELINE_DIR={pipe}",
         f"BUILD_DIR={build}",
         "STAMP=",
+        "EFT_SOURCES=",  # "missing" steps and the report do not depend on the
+        "REPORT_SOURCES=",  # repository's eftcli files here
     ]
     return build, args
+
+
+def _options(pipe: Path, options: str) -> None:
+    """(Re)write the pipeline's step options (pipeline.mk)."""
+    text = "include $(P)/runs.mk\nDAMPING_OPTS := --weight 15.5\n" + options
+    (pipe / "pipeline.mk").write_text(text)
 
 
 def _make(args: list[str], *targets: str) -> subprocess.CompletedProcess:
@@ -135,8 +143,9 @@ def test_failing_capacity_check_stops_the_chain(tmp_path: Path) -> None:
     build, args = _pipeline(tmp_path, amplitude=30.0, commands="big")
     stamps = build / ".stamps"
     stamps.mkdir(parents=True)
+    assert _make(args, "-n", "header").returncode == 0  # make writes its option files
     (stamps / "flow").write_text("missing\n")  # the flow step counts as done (not run)
-    _bump(stamps / "flow", tmp_path)  # newer than the system file and the flow runs
+    _bump(stamps / "flow", tmp_path)  # newer than the system file, flow runs and options
     res = _make(args, "header")
     assert res.returncode != 0, res.stdout
     assert "a capacity limit is exceeded: the chain stops here" in res.stdout
@@ -150,3 +159,60 @@ def test_failing_capacity_check_stops_the_chain(tmp_path: Path) -> None:
     assert any(
         c["name"] == "peak effective force" and c["passed"] is False for c in v.result["checks"]
     )
+
+
+def test_changed_option_reruns_that_step_and_downstream_only(tmp_path: Path) -> None:
+    build, args = _pipeline(tmp_path)
+    pipe = tmp_path / "pipe"
+    for sub in (".stamps", "commands", "rehearse", "compensator"):
+        (build / sub).mkdir(parents=True)
+    assert _make(args, "-t", "report").returncode == 0
+    assert _make(args, "-q", "report").returncode == 0
+    # the same options, spelled with other spacing: nothing to re-run, twice over
+    _options(pipe, "DAMPING_OPTS :=   --weight  15.5  \n")
+    assert _make(args, "-q", "report").returncode == 0
+    assert _make(args, "-q", "report").returncode == 0
+
+    _options(pipe, "DAMPING_OPTS := --weight 15.6\n")
+    assert _steps(_make(args, "-n", "report").stdout) == {"identify/damping", "report"}
+    assert "--weight 15.6" in (build / ".stamps" / "damping.opts").read_text()
+    assert _make(args, "-t", "report").returncode == 0
+    assert _make(args, "-q", "report").returncode == 0  # the option file is not rewritten
+
+    _options(pipe, "DAMPING_OPTS := --weight 15.6\nCHECK_OPTS := --store $(STORE)\n")
+    assert _steps(_make(args, "-n", "report").stdout) == {
+        "check/big",
+        "check/small",
+        "export/header",
+        "export/compensator",
+        "design/compensation",
+        "rehearse/big",
+        "rehearse/small",
+        "report",
+    }
+    assert _make(args, "-t", "report").returncode == 0
+
+    # a command's options live in runs.mk: only that command's branch re-runs
+    runs = pipe / "runs.mk"
+    runs.write_text(runs.read_text().replace("--f-max 2 ", "--f-max 3 "))
+    rerun = _steps(_make(args, "-n", "report").stdout)
+    assert {"commands/big", "check/big", "rehearse/big", "report"} <= rerun
+    assert not rerun & {"commands/small", "check/small", "rehearse/small", "identify/flow"}
+
+
+def test_missing_step_is_retried_when_eftcli_changes(tmp_path: Path) -> None:
+    build, args = _pipeline(tmp_path)
+    source = tmp_path / "cli_module.py"  # stands for eftcli/cli/*.py and pyproject.toml
+    source.write_text("")
+    args = [*args, f"EFT_SOURCES={source}"]
+    for sub in (".stamps", "commands", "rehearse", "compensator"):
+        (build / sub).mkdir(parents=True)
+    assert _make(args, "-t", "report").returncode == 0
+    (build / ".stamps" / "header").write_text("missing\n")
+    (build / ".stamps" / "gain").write_text("ok\n")
+    _bump(build / "report.html", tmp_path)  # everything done, the report last
+    assert _make(args, "-q", "report").returncode == 0
+
+    _bump(source, tmp_path)  # eftcli changed (e.g. a git pull added the command)
+    rerun = _steps(_make(args, "-n", "report").stdout)
+    assert rerun == {"export/header", "report"}  # the "ok" steps stay done

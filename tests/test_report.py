@@ -15,7 +15,8 @@ from typer.testing import CliRunner
 from eftcli import store
 from eftcli.cli.main import app
 from eftcli.commands import make_sweep, write_command
-from eftcli.report import STEPS, build_report
+from eftcli.report import STEPS, Report, build_report
+from eftcli.report_findings import comparisons
 from eftcli.store_import import import_files
 
 REPO = Path(__file__).resolve().parents[1]
@@ -123,6 +124,12 @@ def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def built(campaign: Path) -> Report:
+    """The report of the campaign, built once for the tests that read it."""
+    return build_report(campaign)
+
+
+@pytest.fixture(scope="module")
 def report_file(campaign: Path) -> Path:
     out = campaign.parent / "report.html"
     res = CliRunner().invoke(app, ["report", str(campaign), "--out", str(out)])
@@ -130,8 +137,8 @@ def report_file(campaign: Path) -> Path:
     return out
 
 
-def test_warnings_first_and_each_kind_present(campaign: Path) -> None:
-    rep = build_report(campaign)
+def test_warnings_first_and_each_kind_present(built: Report) -> None:
+    rep = built
     html = rep.html
     first_step = html.index('data-step="system"')
     assert html.index('id="warnings"') < first_step
@@ -147,8 +154,8 @@ def test_warnings_first_and_each_kind_present(campaign: Path) -> None:
     assert not any("peak_spool" in m for m in messages)  # 50%: no warning
 
 
-def test_every_step_has_a_section_and_absent_ones_say_not_run(campaign: Path) -> None:
-    rep = build_report(campaign)
+def test_every_step_has_a_section_and_absent_ones_say_not_run(built: Report) -> None:
+    rep = built
     status = {s.step: s.status for s in rep.sections}
     fixed = [p for p, _ in STEPS if not p.endswith("*")]
     assert set(fixed) <= set(status)
@@ -230,6 +237,12 @@ def test_renders_in_headless_chromium(report_file: Path, tmp_path: Path) -> None
     )
     for sid in re.findall(r'<section class="step" id="([^"]+)"', html):
         assert f'id="{sid}"' in dom.stdout
+    # the page's script marks each section laid out with a visible heading
+    n_sec = html.count('<section class="step"')
+    assert n_sec >= len(STEPS) + 1  # every step and the warnings
+    assert f'data-sections="{n_sec}:{n_sec}"' in dom.stdout
+    shown = re.findall(r'<section class="step"[^>]*data-shown="(yes|no)"', dom.stdout)
+    assert shown == ["yes"] * n_sec
     shot = tmp_path / "shot.png"
     res = _chromium(["--window-size=1100,2400", f"--screenshot={shot}", url])
     assert res.returncode == 0 and shot.is_file(), res.stderr[-2000:]
@@ -240,3 +253,71 @@ def test_renders_in_headless_chromium(report_file: Path, tmp_path: Path) -> None
     dark = (img.mean(axis=2) < 0.5).mean()
     assert 0.005 < dark < 0.5, dark  # text and figures drawn, not a blank (or black) page
     assert img.std() > 0.05
+
+
+def test_comparison_table_units_and_sign(campaign: Path, built: Report) -> None:
+    """Identified - system file, in the identified value's unit (ms for the valve delay)."""
+    from eftcli.config import load_system
+
+    td_ms = 1000.0 * load_system(SYSTEM).require("servovalve.delay")  # s in the system file
+    rows = {(c.step, c.key): c for c in comparisons(store.current_versions(campaign))}
+    delay = rows[("identify/valve", "delay_ms")]  # 4.4 ms identified
+    assert delay.unit == "ms" and delay.system_value == pytest.approx(td_ms)
+    assert delay.difference == pytest.approx(4.4 - td_ms)
+    assert delay.relative == pytest.approx((4.4 - td_ms) / td_ms)
+    assert td_ms > 4.4 / (1 - 0.1)  # the file's T_d is > 10% above 4.4 ms: a warning
+    k = rows[("identify/stiffness", "stiffness")]
+    assert k.difference == pytest.approx(0.0) and k.unit == "kip/in"
+    zeta = rows[("identify/damping", "damping_ratio")]  # 2% identified, 1% in the system file
+    assert zeta.difference == pytest.approx(0.01) and zeta.relative == pytest.approx(1.0)
+    html = built.html
+    table = html[html.index("Identified values against the system file") :]
+    table = table[: table.index("</table>")]
+    assert "<th>difference</th>" in table and "<th>relative</th>" in table
+    rel = f"{100 * (4.4 - td_ms) / td_ms:+.1f}%"
+    assert f"{4.4 - td_ms:+.4g}</td>" in table and rel in table and "+100.0%" in table
+    messages = [f.message for f in built.findings]
+    assert any("delay_ms 4.4 ms" in m and rel in m for m in messages)
+    assert not any("identified stiffness" in m for m in messages)  # 0%: no warning
+
+
+def test_comparison_never_mixes_units(tmp_path: Path) -> None:
+    from eftcli.config import load_system
+
+    camp = tmp_path / "c.h5"
+    import_files(camp, "system", [SYSTEM], inputs=[SYSTEM])
+    td = load_system(SYSTEM).require("servovalve.delay")  # s
+    store.record_result(camp, "identify/valve", {"delay_ms": td + 0.0002}, units={"delay_ms": "s"})
+    store.record_result(
+        camp, "identify/stiffness", {"stiffness": 3.0}, units={"stiffness": "kip/ft"}
+    )
+    rows = {(c.step, c.key): c for c in comparisons(store.current_versions(camp))}
+    assert rows[("identify/valve", "delay_ms")].difference == pytest.approx(0.0002)  # in s
+    assert ("identify/stiffness", "stiffness") not in rows  # kip/ft: not comparable
+
+
+def test_displacement_beyond_yield_or_half_stroke(tmp_path: Path) -> None:
+    camp = tmp_path / "c.h5"
+    system = REPO / "pipelines" / "one-story" / "system.toml"  # yield 1.16 in, stroke 10 in
+    import_files(camp, "system", [system], inputs=[system])
+    store.record_result(
+        camp, "check/small", {"peak_displacement": 0.9}, units={"peak_displacement": "in"}
+    )
+    store.record_result(
+        camp, "check/big", {"peak_displacement": -1.3}, units={"peak_displacement": "in"}
+    )
+    store.record_result(
+        camp,
+        "rehearse/huge",
+        {"peak_displacement_expected": 5.5, "peak_displacement_simulated": 5.2},
+        units={"peak_displacement_expected": "in", "peak_displacement_simulated": "in"},
+    )
+    found = build_report(camp).findings
+    by_step = {}
+    for f in found:
+        by_step.setdefault(f.step, []).append(f)
+    assert "check/small" not in by_step
+    assert [f.level for f in by_step["check/big"]] == ["warning"]
+    assert "1.3 in exceeds the yield displacement 1.16 in" in by_step["check/big"][0].message
+    huge = {f.level: f.message for f in by_step["rehearse/huge"]}
+    assert "half the actuator stroke 5 in" in huge["error"] and "5.5 in" in huge["error"]

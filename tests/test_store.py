@@ -281,3 +281,24 @@ def test_relative_inputs_resolve_against_the_recording_directory(tmp_path, monke
     assert v.stale_inputs() == []
     (work / "run.csv").write_text("time,x\n0,2\n")
     assert [s.path for s in v.stale_inputs()] == ["run.csv"]
+
+
+def test_cli_store_show_prints_table_units(camp: Path) -> None:
+    """Units in brackets ("[in/s^2]") are printed, not swallowed as console markup."""
+    from typer.testing import CliRunner
+
+    from eftcli.cli.main import app
+
+    store.record_result(
+        camp,
+        "rehearse/x",
+        {"peak": 1.0},
+        tables={"run": {"time": [0.0, 0.1], "acceleration": [1.0, 2.0]}},
+        units={"run.time": "s", "run.acceleration": "in/s^2"},
+        note="[bold]literal[/bold]",
+    )
+    res = CliRunner().invoke(app, ["store", "show", str(camp), "rehearse/x"])
+    assert res.exit_code == 0, res.output
+    flat = " ".join(res.output.split())
+    assert "time [s]" in flat and "acceleration [in/s^2]" in flat
+    assert "[bold]literal[/bold]" in flat

@@ -39,11 +39,13 @@ def valve_bode(
     damping_ratio: float,
     data: Mapping[str, np.ndarray] | None = None,
     f_max: float = 100.0,
+    f_fit: float | None = None,
 ) -> bytes:
     """Bode plot of the equivalent second-order servovalve model Eq. (A3.4) (Fig. A3.1).
 
     ``data`` (optional) holds measured ``frequency`` (Hz) with ``magnitude`` and
-    ``phase`` (deg) columns, plotted as points.
+    ``phase`` (deg) columns, plotted as points.  ``f_fit`` (Hz, optional): the upper
+    frequency of the fit, marked on both plots (the model is drawn dashed beyond it).
     """
     f = np.linspace(0.1, f_max, 600)
     w, wn = 2 * np.pi * f, 2 * np.pi * natural_frequency_hz
@@ -59,8 +61,14 @@ def valve_bode(
         if phase is not None:
             ph = np.asarray(phase, float)
             a2.plot(fd[keep], ph[keep], ".", ms=2, color="0.55", label="measured (H1)")
-    a1.plot(f, np.abs(h), "k-", label="fitted Eq. (A3.4)")
-    a2.plot(f, np.degrees(np.unwrap(np.angle(h))), "k-", label="fitted Eq. (A3.4)")
+    mag, ph = np.abs(h), np.degrees(np.unwrap(np.angle(h)))
+    inside = f <= (f_fit if f_fit is not None else f_max)
+    a1.plot(f[inside], mag[inside], "k-", label="fitted Eq. (A3.4)")
+    a2.plot(f[inside], ph[inside], "k-", label="fitted Eq. (A3.4)")
+    if f_fit is not None and f_fit < f_max:
+        for a, y in ((a1, mag), (a2, ph)):
+            a.plot(f[~inside], y[~inside], "k--", lw=0.8, label="model beyond the fit")
+            a.axvline(f_fit, color="tab:blue", ls=":", lw=1, label=f"fit up to {f_fit:g} Hz")
     a2.set_xlim(0, f_max)
     a1.set_xlim(0, f_max)
     a1.set_ylabel("|spool / command|, 1/V")
@@ -76,21 +84,25 @@ def valve_bode(
     return _png(fig)
 
 
-def flow_curve(spool: np.ndarray, flow: np.ndarray, runs: Mapping[str, np.ndarray]) -> bytes:
-    """Identified no-load flow curve with the per-run points (Fig. 4.8)."""
+def flow_curve(
+    spool: np.ndarray,
+    flow: np.ndarray,
+    runs: Mapping[str, np.ndarray],
+    initial_gain: float | None = None,
+) -> bytes:
+    """Identified no-load flow curve with the per-run points (Fig. 4.8).
+
+    ``initial_gain`` (in^3/s per unit opening): the identified slope at the origin, drawn as
+    a dotted line (default: the secant of the curve at 10% opening).
+    """
     fig, ax = new_figure(1, 1, figsize=(7.0, 4.2))
     for name, q in runs.items():
         q = np.asarray(q, dtype=float)
         ok = np.isfinite(q)
         ax.plot(np.asarray(spool)[ok], q[ok], "o", ms=3, alpha=0.7, label=name)
     ax.plot(spool, flow, "k-", lw=1.5, label="flow curve (mean)")
-    ax.plot(
-        spool,
-        np.asarray(spool) * float(np.interp(0.1, spool, flow)) / 0.1,
-        "k:",
-        lw=0.8,
-        label="initial flow gain",
-    )
+    kv = initial_gain if initial_gain is not None else float(np.interp(0.1, spool, flow)) / 0.1
+    ax.plot(spool, np.asarray(spool) * kv, "k:", lw=0.8, label=f"initial flow gain {kv:.4g} in^3/s")
     ax.set_xlabel("spool opening, fraction")
     ax.set_ylabel("no-load flow, in^3/s")
     ax.grid(True, alpha=0.3)
@@ -121,9 +133,17 @@ def free_vibration(
     measured: np.ndarray,
     envelope: tuple[np.ndarray, np.ndarray] | None,
     label: str,
+    fit_end: float | None = None,
 ) -> bytes:
-    """Measured free vibration with the decay envelope of the fitted damping (Fig. 4.11)."""
+    """Measured free vibration with the decay envelope of the fitted damping (Fig. 4.11).
+
+    ``fit_end`` (s, optional): the end of the fitted window, marked with a vertical line.
+    """
     fig, ax = new_figure(1, 1, figsize=(7.5, 3.6))
+    if fit_end is not None:
+        ax.axvline(
+            fit_end, color="tab:blue", ls=":", lw=1, label=f"end of the fit ({fit_end:.3g} s)"
+        )
     ax.plot(time, measured, "-", color="0.4", lw=0.8, label=f"measured {label}")
     if envelope is not None:
         t, e = envelope
