@@ -148,8 +148,7 @@ $(S)/stiffness: $(STATIC_RUN) $(S)/stiffness.opts | $(S)
 	$(call step,identify/stiffness,identify stiffness,$(ARGS_stiffness))
 
 # The damping fit takes the stiffness just identified (Section 4.4: k from the static test).
-STIFFNESS_VALUE = $$($(PY) -c "import json,sys; print(json.load(open(sys.argv[1]))['stiffness'])" $(B)/stiffness.json)
-ARGS_damping = $(FREEVIB_RUN) $(DAMPING_OPTS) --stiffness $(STIFFNESS_VALUE) --out $(B)/damping.json --plot $(B)/damping.png --store $(STORE) --force
+ARGS_damping = $(FREEVIB_RUN) $(DAMPING_OPTS) --stiffness-from $(B)/stiffness.json --out $(B)/damping.json --plot $(B)/damping.png --store $(STORE) --force
 $(S)/damping: $(FREEVIB_RUN) $(S)/stiffness $(SYSTEM) $(S)/damping.opts | $(S)
 	$(call step,identify/damping,identify damping,$(ARGS_damping),,$(B)/stiffness.json)
 

@@ -44,7 +44,9 @@ def fmt(value: Any, digits: int = 5) -> str:
         return str(value)
     if isinstance(value, float):
         return f"{value:.{digits}g}"
-    return str(value)
+    from rich.markup import escape
+
+    return escape(str(value))  # "[s]" is a unit here, not console markup
 
 
 def print_table(
@@ -53,19 +55,31 @@ def print_table(
     columns: Sequence[str] = ("quantity", "value", "unit"),
 ) -> None:
     """Print a rich table of ``rows`` (each a sequence matching ``columns``)."""
+    from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title=title, title_justify="left")
+    table = Table(title=escape(title), title_justify="left")
     for i, col in enumerate(columns):
-        table.add_column(col, justify="right" if i and col in ("value", "margin") else "left")
+        table.add_column(
+            escape(col), justify="right" if i and col in ("value", "margin") else "left"
+        )
     for row in rows:
         table.add_row(*(fmt(v) for v in row))
     console().print(table)
 
 
 def note(message: str) -> None:
-    """Print one informational line of a summary."""
-    console().print(message)
+    """Print one informational line of a summary (brackets printed as they are)."""
+    from rich.markup import escape
+
+    console().print(escape(message))
+
+
+def warn(message: str) -> None:
+    """Print a warning line that must not be missed (bold red on a terminal)."""
+    from rich.markup import escape
+
+    console().print(f"[bold red]warning: {escape(message)}[/]")
 
 
 def command_line() -> str:

@@ -36,10 +36,9 @@ def report(
         [(s.step, s.status, s.figures) for s in rep.sections],
         ("step", "status", "figures"),
     )
-    from rich.markup import escape
 
     for f in rep.findings:
-        note(escape(f"{f.level} ({f.step}): {f.message}"))
+        note(f"{f.level} ({f.step}): {f.message}")
 
 
 def register(app: typer.Typer) -> None:

@@ -87,15 +87,13 @@ def show(
     ),
 ) -> None:
     """Show one recorded version: result values with units, provenance and tables."""
-    from rich.markup import escape
-
     from ..store import read_version
 
     v = read_version(store, path)
-    note(escape(f"{v.path}  status={v.status}  recorded {v.created_utc}  eftcli {v.tool_version}"))
-    note(escape(f"command: {v.command_line or '(not recorded)'}"))
+    note(f"{v.path}  status={v.status}  recorded {v.created_utc}  eftcli {v.tool_version}")
+    note(f"command: {v.command_line or '(not recorded)'}")
     if v.note:
-        note(escape(f"note: {v.note}"))
+        note(f"note: {v.note}")
     print_table("result", [(k, _brief(val), v.units.get(k, "")) for k, val in v.result.items()])
     stale = {s.path for s in v.stale_inputs()}
     files = [
@@ -107,7 +105,7 @@ def show(
     for name, cols in v.tables.items():
         n = len(next(iter(cols.values()))) if cols else 0
         units = ", ".join(f"{c} [{v.units.get(f'{name}.{c}', '-')}]" for c in cols)
-        note(escape(f"table {name}: {n} rows: {units}"))  # "[in/s]" is not rich markup
+        note(f"table {name}: {n} rows: {units}")  # note() prints "[in/s]" as it is
 
 
 def export(

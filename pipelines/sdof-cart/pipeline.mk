@@ -9,9 +9,11 @@ VALVE_OPTS := --input valve_command --output spool --f-max 50
 # about 20x the 3-5 Hz run frequency, before differencing.
 FLOW_OPTS := --area 12.73 --cutoff 80
 # Structure: the cart's precompressed springs give a bilinear static curve (Section 4.4);
-# the free-vibration fit uses the weighed 15.5 kip (Table 4.1).
+# the free-vibration fit takes k, k_2 and the precompression from the static test, starts
+# from the weighed 15.5 kip (Table 4.1) and fits the mass too (as Section 8.2 does), so a
+# small stiffness error of the static test does not bias the damping and friction.
 STIFFNESS_OPTS := --bilinear
-DAMPING_OPTS := --weight 15.5
+DAMPING_OPTS := --weight 15.5 --fit-mass
 # Design: Fig. 7.2's leakage sweep; the flow-test plan of Appendix 3 (secant through
 # 600 in^3/s, target openings as in Table A3.1).
 GAIN_OPTS := --leakage-range 0:12
