@@ -2,8 +2,9 @@
 nonlinear model with nonlinear compensation (Table 4.2 flow curve), against a
 straightforward ``scipy.integrate.solve_ivp`` implementation of the same equations.
 
-Prints: the start-up cost (imports + loading the compiled kernel from the numba cache, and
-a compilation from scratch), the wall time of the sweep and its speed relative to real
+Prints: the start-up cost measured in fresh processes with a temporary ``NUMBA_CACHE_DIR``,
+separately for a cold compilation (empty cache) and for a cached start (the kernels loaded
+from the cache, as after ``make venv``'s warm-up), the wall time of the sweep and its speed relative to real
 time, the step-halving convergence check, and the solve_ivp comparison (time and the
 largest force difference).
 
@@ -26,35 +27,76 @@ ROOT = Path(__file__).resolve().parents[1]
 SYSTEM = ROOT / "pipelines" / "sdof-cart" / "system.toml"
 
 _STARTUP = """
-import time
+import json, time
 t0 = time.perf_counter()
 from eftcli.config import load_system
 from eftcli.commands import make_sweep
 from eftcli.flowtable import FlowCurve
 from eftcli.simulate import simulate
+from eftcli.simulate import kernel  # imports numba
+t1 = time.perf_counter()
 cfg = load_system({system!r})
 cmd = make_sweep(2.0, 10.0, 0.1, 0.002).trace
 simulate(cfg, cmd, flow=FlowCurve.thesis_table_4_2(), compensation="nonlinear")
-print(time.perf_counter() - t0)
+t2 = time.perf_counter()
+print(json.dumps({{"imports": t1 - t0, "first_run": t2 - t1, "in_process": t2 - t0}}))
 """
 
+#: Fresh processes per start-up measurement (the machine's load varies from run to run).
+STARTUP_REPEATS = 3
 
-def startup_seconds(fresh_cache: bool) -> float:
-    """Imports + first (tiny) simulation in a new interpreter, s."""
+
+def _startup_once(cache_dir: str) -> dict[str, float]:
+    """One new interpreter: imports + the first (tiny, 0.1-s) nonlinear-compensation run
+    with numba's cache in ``cache_dir``; the times in s, plus the whole process's wall time."""
+    import json
     import os
 
-    env = dict(os.environ)
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    t = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-c", _STARTUP.format(system=str(SYSTEM))],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    wall = time.perf_counter() - t
+    d = json.loads(out.stdout.strip().splitlines()[-1])
+    d["process"] = wall
+    return d
+
+
+def startup_seconds() -> tuple[list[dict[str, float]], list[dict[str, float]]]:
+    """Start-up cost measured in fresh processes, each with a temporary NUMBA_CACHE_DIR.
+
+    Returns
+    -------
+    (cold, cached) : lists of dict
+        ``cold``: an empty cache each time (numba compiles the kernels from scratch, as on
+        the first run after installing without ``make venv``'s warm-up); ``cached``: the
+        same cache directory after one populating run (every later run, e.g. after
+        ``python -m eftcli.simulate.warmup``).  Keys ``imports``, ``first_run``,
+        ``in_process`` (their sum) and ``process`` (wall time of the whole interpreter), s.
+    """
+    cold = []
+    for _ in range(STARTUP_REPEATS):
+        with tempfile.TemporaryDirectory() as tmp:
+            cold.append(_startup_once(tmp))
     with tempfile.TemporaryDirectory() as tmp:
-        if fresh_cache:
-            env["NUMBA_CACHE_DIR"] = tmp
-        out = subprocess.run(
-            [sys.executable, "-c", _STARTUP.format(system=str(SYSTEM))],
-            capture_output=True,
-            text=True,
-            env=env,
-            check=True,
-        )
-    return float(out.stdout.strip().splitlines()[-1])
+        _startup_once(tmp)  # populate
+        cached = [_startup_once(tmp) for _ in range(STARTUP_REPEATS)]
+    return cold, cached
+
+
+def _startup_line(name: str, runs: list[dict[str, float]]) -> str:
+    best = min(runs, key=lambda d: d["in_process"])
+    each = ", ".join(f"{d['in_process']:.2f}" for d in runs)
+    return (
+        f"start-up, {name}: {best['in_process']:.2f} s best of {len(runs)} fresh processes "
+        f"(each: {each} s; imports {best['imports']:.2f} s + first run {best['first_run']:.2f} s; "
+        f"whole process incl. interpreter {best['process']:.2f} s)"
+    )
 
 
 # -- the reference: the same equations written plainly for solve_ivp ------------------------
@@ -157,10 +199,13 @@ def reference_solve_ivp(cfg, command, flow, duration: float):
 
 def main() -> None:
     quick = "--quick" in sys.argv
-    print(
-        f"start-up, numba cache warm: {startup_seconds(False):.2f} s (imports + loading the compiled kernel)"
-    )
-    print(f"start-up, compiling from scratch: {startup_seconds(True):.2f} s")
+    import os
+
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"machine: {os.cpu_count()} CPUs, load average {load} (1, 5, 15 min) at the start")
+    cold, cached = startup_seconds()
+    print(_startup_line("cold compile (empty numba cache)", cold))
+    print(_startup_line("cached (kernels loaded from the numba cache)", cached))
 
     from eftcli.commands import make_sweep
     from eftcli.config import load_system

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -307,3 +308,127 @@ def test_timing_sanity(cfg):
     simulate(cfg, cmd, compensation="nonlinear")
     assert time.perf_counter() - t < 16.0 / 20.0
     assert math.isfinite(t)
+
+
+# -- acceptance round: one kernel specialisation, steps, --store, --command-gain ------------------
+def test_kernel_specialisations(cfg, sweep):
+    """Force control of the structure (with or without compensation, any valve model) runs
+    through one compiled (and cached) kernel, the other modes through one more: a new
+    argument type would mean another 2-s compilation in the middle of a session."""
+    from eftcli.simulate import kernel
+
+    short = Trace(sweep.samples[:200], sweep.dt, "kip", name="force")
+    simulate(cfg, short)
+    simulate(cfg, short, compensation="nonlinear", flow=FlowCurve.thesis_table_4_2())
+    simulate(cfg, short, valve_model="gain", compensation="linear", command_gain=1.02)
+    forced = [s for s in kernel.simulate_kernel.signatures if str(s[-1]) == "none"]
+    assert len(forced) == 1
+    simulate(cfg, short, control="displacement", load="air", output_dt=0.001)
+    simulate(cfg, short, control="valve", load="blocked")
+    assert len(kernel.simulate_kernel.signatures) == 2
+    for sig in kernel.simulate_kernel.signatures:
+        assert not any(getattr(t, "readonly", False) for t in sig), sig
+
+
+def test_command_gain_scales_the_force_not_the_recorded_command(cfg):
+    cmd = make_sweep(1.0, 1.0, 4.0, 0.002).trace  # slow: tracking near the low-frequency RF
+    base = simulate(cfg, cmd, compensation="linear")
+    up = simulate(cfg, cmd, compensation="linear", command_gain=1.02)
+    np.testing.assert_allclose(up.run.channels["command"], cmd.samples, atol=1e-12)
+    ratio = np.max(np.abs(up.run.channels["force"])) / np.max(np.abs(base.run.channels["force"]))
+    assert ratio == pytest.approx(1.02, abs=0.003)
+    assert up.settings.command_gain == 1.02
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(OptionError, match="command-gain"):
+            simulate(cfg, cmd, command_gain=bad)
+
+
+def _step_command(tmp_path: Path, first: float, last: float) -> Path:
+    t = np.arange(0, 1.0 + 1e-9, 0.002)
+    s = 0.5 * np.sin(2 * np.pi * t)
+    s[0], s[-1] = first, last
+    p = tmp_path / "step.txt"
+    lines = ["# step test", str(s.size), "0.002", *[""] * 7, *(f"{v:.6g}" for v in s)]
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+@pytest.mark.parametrize(("first", "last", "word"), [(0.3, 0.0, "starts"), (0.0, -0.2, "ends")])
+def test_cli_step_command_is_refused_unless_allowed(tmp_path, first, last, word):
+    p = _step_command(tmp_path, first, last)
+    out = tmp_path / "s.h5"
+    res = runner.invoke(app, ["simulate", str(p), "-c", str(SYSTEM), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert res.output.startswith("error:") and word in res.output and "--allow-step" in res.output
+    assert "step.txt" in res.output and not out.exists()
+    res = runner.invoke(
+        app, ["simulate", str(p), "-c", str(SYSTEM), "--out", str(out), "--allow-step"]
+    )
+    assert res.exit_code == 0, res.output
+    assert "WARNING" in res.output and word in res.output
+    import h5py
+
+    with h5py.File(out) as fh:
+        summary = json.loads(fh.attrs["summary"])
+    assert summary["command_start"] == pytest.approx(first)
+    assert summary["command_end"] == pytest.approx(last)
+    assert word in summary["step_warning"]
+
+
+def test_rehearse_refuses_a_step_in_the_library(cfg):
+    from eftcli.simulate.results import rehearse
+
+    s = np.array(make_sweep(0.5, 5.0, 1.0, 0.002).trace.samples)
+    s[0] = 0.01
+    with pytest.raises(OptionError, match="starts at 0.01 kip"):
+        rehearse(cfg, Trace(s, 0.002, "kip", name="force"))
+    assert not rehearse(cfg, make_sweep(0.5, 5.0, 1.0, 0.002).trace).summaries[0].step_warning
+
+
+def test_cli_simulate_store_records_the_rehearsal(tmp_path, command_file):
+    from eftcli.store import read_table, read_version
+
+    store = tmp_path / "campaign.h5"
+    args = ["simulate", str(command_file), "-c", str(SYSTEM), "--compensation", "linear"]
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "a.h5"), "--store", str(store)])
+    assert res.exit_code == 0, res.output
+    assert "recorded in" in res.output
+    v = read_version(store, "rehearse/sweep")
+    assert v.result["peak_spool"] > 0 and v.units["rms_tracking_error"] == "kip"
+    assert v.result["settings"]["compensation"] == "linear"
+    assert v.tables["channels"]["force"].size == v.tables["channels"]["time"].size > 100
+    table = read_table(store, "rehearse/sweep/channels")
+    assert table.units["force"] == "kip" and table.units["time"] == "s"
+    # a store in a missing directory: refused before anything is written
+    out = tmp_path / "b.h5"
+    res = runner.invoke(app, [*args, "--out", str(out), "--store", str(tmp_path / "no" / "c.h5")])
+    assert res.exit_code == 2 and "--store" in res.output and not out.exists()
+
+
+def test_bad_gains_and_levels_without_compensation_are_refused(cfg, sweep, tmp_path):
+    """Found in acceptance: --p-gain -1 (positive feedback) ran and wrote a result, and
+    --level 0.9,1 with no compensation ran two identical simulations as a 'sweep'."""
+    from eftcli.simulate.results import rehearse
+
+    with pytest.raises(OptionError, match="--p-gain"):
+        simulate(cfg, sweep, p_gain=-1.0)
+    with pytest.raises(OptionError, match="--d-gain"):
+        simulate(cfg, sweep, d_gain=-0.0002)
+    with pytest.raises(OptionError, match="--level"):
+        rehearse(cfg, sweep, levels=(0.9, 1.0))
+    p = tmp_path / "sweep.txt"
+    write_command(p, make_sweep(0.5, 10.0, 1.0, 0.002).trace, "test sweep")
+    out = tmp_path / "o.h5"
+    for extra in (["--p-gain", "-1"], ["--level", "0.9,1"]):
+        res = runner.invoke(app, ["simulate", str(p), "-c", str(SYSTEM), "--out", str(out), *extra])
+        assert res.exit_code == 2 and res.output.startswith("error:"), res.output
+        assert extra[0] in res.output and not out.exists()
+
+
+def test_repeated_levels_are_refused_without_a_traceback(tmp_path, command_file):
+    """Found in acceptance: --level 0.9,0.90 ran both and died in h5py (same group twice)."""
+    out = tmp_path / "o.h5"
+    args = ["simulate", str(command_file), "-c", str(SYSTEM), "--compensation", "linear"]
+    res = runner.invoke(app, [*args, "--level", "0.9,0.90", "--out", str(out)])
+    assert res.exit_code == 2 and res.output.startswith("error:"), res.output
+    assert "repeat" in res.output and not out.exists()

@@ -183,3 +183,26 @@ def test_cli_synth_bad_flow_table(tmp_path):
     )
     assert res.exit_code == 2 and "not strictly increasing" in res.output
     assert not out.exists() and not (tmp_path / "s.truth.json").exists()
+
+
+def test_valve_sweep_beyond_nyquist_is_refused(cfg, tmp_path):
+    """Found in acceptance: --f-max 400 --rate 500 wrote an aliased sweep without a word."""
+    with pytest.raises(OptionError, match="--f-max"):
+        synth.valve_sweep(cfg, f_max=400.0, rate=500.0, duration=2.0)
+    out = tmp_path / "v.csv"
+    args = ["synth", "valve-sweep", "-c", str(SYSTEM), "--out", str(out), "--f-max", "300"]
+    res = runner.invoke(app, [*args, "--rate", "500", "--duration", "2"])
+    assert res.exit_code == 2 and res.output.startswith("error:") and not out.exists()
+
+
+def test_flow_run_beyond_the_stroke_is_refused(cfg):
+    """Found in acceptance: --amplitude 30 ran on the 10-in-stroke actuator (+-5 in)."""
+    with pytest.raises(OptionError, match="half stroke"):
+        synth.flow_run(cfg, None, amplitude=5.5)
+    assert synth.flow_run(cfg, None, amplitude=4.5, cycles=1).run.npts > 10
+
+
+def test_flow_run_sampled_too_slowly_is_refused(cfg):
+    """Found in acceptance: --rate 5 for the ~3-Hz run of Eq. A3.6 wrote an aliased record."""
+    with pytest.raises(OptionError, match="--rate"):
+        synth.flow_run(cfg, None, amplitude=3.0, rate=5.0)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG, FORCE, PLOT, note, print_table
+from .common import CONFIG, FORCE, PLOT, STORE, note, print_table, record_step
 
 
 class Compensation(StrEnum):
@@ -129,16 +129,28 @@ def simulate(
         0.0, "--noise-spool", help="Spool LVDT noise RMS, fraction of full opening."
     ),
     seed: int = SEED,
+    command_gain: float = typer.Option(
+        1.0,
+        "--command-gain",
+        help="Factor on the command the DSP passes to the controller, dimensionless "
+        "(Appendix 6 uses 1.02 against small constant leakages).",
+    ),
+    allow_step: bool = typer.Option(
+        False,
+        "--allow-step",
+        help="Rehearse a command that does not start or end at 0 kip (a step); refused otherwise.",
+    ),
     csv: bool = typer.Option(
         False, "--csv", help="Write CSV (time s, command kip, force kip, ...) instead of HDF5."
     ),
     plot: Path | None = PLOT,
+    store: Path | None = STORE,
     force: bool = FORCE,
 ) -> None:
     """Simulate a test on the Chapter 3 model: force tracking, spool demand and response vs expected."""
     from ..commands import read_command
     from ..config import load_system
-    from ..errors import OptionError
+    from ..errors import InputFileError, OptionError
     from ..fileio import check_output
     from ..flowtable import read_flow_table
     from ..simulate import SensorNoise
@@ -147,6 +159,9 @@ def simulate(
     check_output(out, force)
     if plot is not None:
         check_output(plot, force)
+    if store is not None and not store.resolve().parent.is_dir():
+        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
+    step_name = "rehearse/" + _step_part(command_file.stem)
     levels = _levels(level)
     if csv and len(levels) > 1:
         raise OptionError("--csv holds one run; give one --level or write HDF5")
@@ -170,6 +185,8 @@ def simulate(
         check_step=check_step,
         noise=noise,
         seed=seed,
+        command_gain=command_gain,
+        allow_step=allow_step,
     )
     if csv:
         from ..simulate.io import write_csv
@@ -191,6 +208,7 @@ def simulate(
                 "system_file": str(config),
                 "system_sha256": cfg.sha256 or "",
                 "flow_table": str(flow) if flow else "linear K_v",
+                "command_gain": float(command_gain),
             },
             overwrite=force,
         )
@@ -205,6 +223,8 @@ def simulate(
             ),
             ("integration step", st.step, "s"),
         ]
+        if st.command_gain != 1.0:
+            rows.append(("command gain", st.command_gain, "-"))
         if res.convergence is not None:
             rows.append(
                 ("step-halving change", 100 * res.convergence.relative_change, "% of peak force")
@@ -221,6 +241,8 @@ def simulate(
             "min_ratio_frequency",
             "peak_spool",
             "saturated",
+            "command_start",
+            "command_end",
             "peak_displacement_expected",
             "peak_displacement_simulated",
             "peak_velocity_expected",
@@ -230,6 +252,10 @@ def simulate(
             if key in d:
                 rows.append((key.replace("_", " "), d[key], SUMMARY_UNITS.get(key, "")))
         print_table(f"Simulation {label} of {command_file.name}", rows)
+        if summ.step_warning:
+            from rich.markup import escape
+
+            note(f"[bold red]WARNING: {escape(summ.step_warning)} (rehearsed with --allow-step)[/]")
         if summ.expected_note:
             note(summ.expected_note)
         if res.saturated:
@@ -249,6 +275,31 @@ def simulate(
         )
         note(f"figure {plot}")
     note(f"wrote {out}")
+    if len(reh.labels) == 1:
+        result = reh.summaries[0].to_dict()
+        tables = {"channels": _table(reh.results[0])}
+    else:
+        result = {lb: s.to_dict() for lb, s in zip(reh.labels, reh.summaries, strict=True)}
+        tables = {lb: _table(r) for lb, r in zip(reh.labels, reh.results, strict=True)}
+    result["settings"] = reh.results[0].settings.to_dict()
+    units = {**SUMMARY_UNITS, **reh.results[0].run.units, "time": "s"}  # table columns too
+    record_step(
+        store, step_name, result, units, [command_file, config, flow, compensator_flow], tables
+    )
+
+
+def _step_part(stem: str) -> str:
+    """A campaign step name part from a file stem (letters, digits, '_', '-', '.')."""
+    import re
+
+    part = re.sub(r"[^A-Za-z0-9_.-]", "_", stem) or "command"
+    return f"{part}_" if re.fullmatch(r"v\d{3,}", part) else part
+
+
+def _table(result) -> dict:
+    """The time histories of a run as a campaign table (``time`` first), s and channel units."""
+    run = result.run
+    return {"time": run.times(), **run.channels}
 
 
 def _write(sr, out: Path, force: bool, title: str) -> None:

@@ -124,6 +124,8 @@ class SimulationSettings:
         Source of the compensator's flow curve.
     plant_flow : str
         Source of the plant's flow curve.
+    command_gain : float
+        Factor on the command passed to the controller (Appendix 6's ``cmd*1.02``), -.
     """
 
     compensation: str
@@ -139,6 +141,7 @@ class SimulationSettings:
     noise: SensorNoise
     compensator_flow: str
     plant_flow: str
+    command_gain: float = 1.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready settings (s, fraction)."""
@@ -208,7 +211,8 @@ class SimulationResult:
 
 
 def _command_trace(command: Trace, control: str) -> tuple[np.ndarray, float]:
-    samples = np.ascontiguousarray(command.samples, dtype=float)
+    # a writable copy: the compiled kernel is specialised (and cached) for writable arrays only
+    samples = np.array(command.samples, dtype=float)
     if samples.size < 2:
         raise OptionError(f"{command.provenance.source}: the command needs at least 2 samples")
     if not np.all(np.isfinite(samples)):
@@ -257,6 +261,7 @@ def simulate(
     seed: int = 0,
     initial_displacement: float = 0.0,
     check_step: bool = False,
+    command_gain: float = 1.0,
 ) -> SimulationResult:
     """Simulate the test system under a command (Chapter 3 model, Section 6.4 compensation).
 
@@ -301,6 +306,12 @@ def simulate(
     check_step : bool
         Also run at half the step and require the force histories to agree within 0.1% of
         the peak force.
+    command_gain : float
+        Factor the DSP applies to the force command it passes on to the controller, -
+        (``dac_1 = spool*Kfix + cmd*1.02`` in Appendix 6: 1.02 offsets small constant
+        leakages, Section 7.1.1).  The recorded ``command`` channel stays the command as
+        given, so the tracking error is measured against the intended force.  Force
+        control only; default 1 (the command passed unchanged).
 
     Raises
     ------
@@ -324,6 +335,14 @@ def simulate(
     noise = noise or SensorNoise()
     period = dsp.sample_period
     samples, cmd_dt = _command_trace(command, control)
+    if not (math.isfinite(command_gain) and command_gain > 0):
+        raise OptionError(
+            f"command gain (--command-gain) must be a positive factor, got {command_gain!r}"
+        )
+    if command_gain != 1.0:
+        if control != "force":
+            raise OptionError("a command gain (--command-gain) applies to force control only")
+        samples = samples * float(command_gain)
     rate = fastest_rate(plant)
     nsub = _substeps(period, step, rate)
     h = period / nsub
@@ -366,9 +385,11 @@ def simulate(
             nsub_,
             nper,
             every,
-            y0,
+            y0.copy(),
+            np.zeros((7, 5)),
             dsp_noise,
             out,
+            None if control == "force" else np.zeros(1),
         )
         if status != kernel.OK:
             what = "non-finite values" if status == kernel.NOT_FINITE else "a runaway response"
@@ -394,8 +415,8 @@ def simulate(
                 "give a smaller --step"
             )
     channels = {name: out[:, i].copy() for i, name in enumerate(_COLUMNS)}
-    if control == "displacement" or control == "valve":
-        channels["command"] = out[:, 0].copy()
+    # the command as given (the controller received command_gain times it)
+    channels["command"] = out[:, 0] / float(command_gain)
     sensors = (
         ("force", noise.force),
         ("displacement", noise.displacement),
@@ -438,6 +459,7 @@ def simulate(
         if compensation != "none"
         else "none",
         plant_flow=flow.provenance.source if flow is not None else "linear K_v",
+        command_gain=float(command_gain),
     )
     return SimulationResult(run, settings, plant, dsp, nsat, check)
 

@@ -9,7 +9,8 @@ the spool opening x_v (fraction) and the measured force F (kip) and computes:
    correction ``Q_c / sqrt(1 - sign(x_v) P_L / P_s)`` with ``P_L = F / A`` (Section 5.5.2),
    then the inverse of the piecewise-linear flow curve by linear interpolation (Section 6.4);
 3. the discrete phase lead ``y_k = c_cur u_k + c_in u_{k-1} + c_out y_{k-1}`` (Eq. 6.4) with
-   T_ld = T_d / (1 - alpha) - G_d / G_p (Eq. 5.6, Section 5.4.1);
+   T_ld = (T_d - G_d / G_p) / (1 - alpha) (Eq. 5.6 with the controller lead of Section 5.4.1;
+   :func:`eftcli.design.compensation.lead_time`);
 4. division by ``K_s G_p`` (``Kfix = 1/Ks/Gp`` of Appendix 6): the compensation voltage V_c
    added to the command voltage and held until the next sample (zero-order hold).
 
@@ -17,6 +18,20 @@ Beyond the flow table the required opening is held at +-1 (the thesis's ``lookup
 returned 0 there, silently dropping the compensation); such samples are counted as
 ``saturated``.  The same compiled routine (:func:`eftcli.simulate.kernel.dsp_step`) runs
 inside the simulator, so this is the single implementation of the algorithm.
+
+Two parts of the Appendix 6 listing are not modelled here:
+
+* **Offset removal.**  The DSP averages its four inputs (command, velocity, spool, load)
+  over the first 10 s with zero force command and subtracts these averages from every later
+  sample (``adc_i_i``; Section 6.4: the spool signal "always contained offsets", and the sign
+  of x_v decides the load-pressure correction).  The simulated sensors have no offsets (their
+  noise has zero mean), so the simulation starts operating at t = 0 without the 10-s
+  averaging period, and a real sensor offset, which would flip the sign test near
+  x_v = 0 and bias the compensation, is not represented.
+* **Command factor.**  The listing writes ``dac_1 = spool*Kfix + cmd*1.02``: the command is
+  passed on 2% larger, offsetting small constant leakages (Section 7.1.1).  Here the
+  command passes through unchanged unless the simulation is given a ``command_gain``
+  (``eft simulate --command-gain 1.02`` mirrors the listing; default 1).
 """
 
 from __future__ import annotations
@@ -222,7 +237,8 @@ def compensation_series(params: DspParams, command, velocity, spool, force) -> D
     """
     from . import kernel
 
-    arrays = [np.ascontiguousarray(a, dtype=float) for a in (command, velocity, spool, force)]
+    # writable copies: the compiled routine is specialised (and cached) for writable arrays
+    arrays = [np.array(a, dtype=float) for a in (command, velocity, spool, force)]
     sizes = {a.size for a in arrays}
     if len(sizes) != 1 or any(a.ndim != 1 for a in arrays):
         raise OptionError(

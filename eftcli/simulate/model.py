@@ -188,6 +188,11 @@ class PlantParams:
             if value not in allowed:
                 raise OptionError(f"unknown {what} {value!r}; choose one of {', '.join(allowed)}")
         purpose = f"simulation ({control} control, {valve_model} valve, {load})"
+        # a negative P gain is positive feedback, a negative D gain an anti-lead (Eq. 3.1)
+        if p_gain is not None and not (np.isfinite(p_gain) and p_gain > 0):
+            raise OptionError(f"P gain G_p (--p-gain) must be positive, got {p_gain!r}")
+        if d_gain is not None and not (np.isfinite(d_gain) and d_gain >= 0):
+            raise OptionError(f"D gain G_d (--d-gain) must be zero or positive, got {d_gain!r} s")
 
         def req(key: str) -> float:
             return cfg.require(key, purpose)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..data import Trace
+from ..design.capacity import MAX_END_FORCE  # kip, the end-force limit of ``eft check``
 from .core import SimulationResult
 
 #: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
@@ -103,6 +104,12 @@ class SimulationSummary:
         Peak |x_v|, fraction.
     saturated : int
         DSP samples beyond the flow table.
+    command_start, command_end : float
+        The command's first and last samples, kip: anything beyond
+        :data:`eftcli.design.capacity.MAX_END_FORCE` is a step (at the start the actuator must follow it at once;
+        at the end it is left when the signal generator returns to 0 V).
+    step_warning : str
+        Describes such a step (empty when the command starts and ends at zero).
     expected : ExpectedComparison or None
         Present when the expected response was computed.
     expected_note : str
@@ -120,6 +127,9 @@ class SimulationSummary:
     min_ratio_frequency: float
     peak_spool: float
     saturated: int
+    command_start: float
+    command_end: float
+    step_warning: str
     expected: ExpectedComparison | None
     expected_note: str
 
@@ -143,6 +153,8 @@ SUMMARY_UNITS = {
     "min_ratio_frequency": "Hz",
     "peak_spool": "fraction",
     "saturated": "samples",
+    "command_start": "kip",
+    "command_end": "kip",
     "peak_displacement_expected": "in",
     "peak_displacement_simulated": "in",
     "peak_velocity_expected": "in/s",
@@ -220,8 +232,37 @@ def summarize(
         min_ratio_frequency=min_f,
         peak_spool=float(np.max(np.abs(ch["spool"]))),
         saturated=result.saturated,
+        command_start=float(command.samples[0]),
+        command_end=float(command.samples[-1]),
+        step_warning=command_steps(command),
         expected=exp,
         expected_note=note,
+    )
+
+
+def command_steps(command: Trace) -> str:
+    """Describe the steps of a force command that does not start or end at zero.
+
+    Returns
+    -------
+    str
+        Empty when ``|first|`` and ``|last|`` are at most
+        :data:`eftcli.design.capacity.MAX_END_FORCE` (kip);
+        else one line naming the file and the offending value(s).
+    """
+    s = command.samples
+    parts = [
+        f"{where} at {v:.6g} kip"
+        for where, v in (("starts", float(s[0])), ("ends", float(s[-1])))
+        if abs(v) > MAX_END_FORCE
+    ]
+    if not parts:
+        return ""
+    return (
+        f"{command.provenance.source}: the command {' and '.join(parts)}, not at zero "
+        f"(limit {MAX_END_FORCE:g} kip): a force step (from rest at the start, back to 0 V "
+        "when the signal generator stops at the end) that excites the servovalve mode and "
+        "slams the structure"
     )
 
 
@@ -249,6 +290,7 @@ def rehearse(
     levels: tuple[float, ...] = (1.0,),
     expected: bool = True,
     workers: int | None = None,
+    allow_step: bool = False,
     **options,
 ) -> Rehearsal:
     """Simulate ``command`` (at each compensation level, in parallel processes) and summarize.
@@ -264,13 +306,30 @@ def rehearse(
         Compare with the expected response (:mod:`eftcli.response`).
     workers : int or None
         Processes for a sweep.
+    allow_step : bool
+        Rehearse a command that does not start or end at zero (:func:`command_steps`);
+        refused otherwise, as a lab would refuse to play it.  The summary's
+        ``step_warning`` says so either way.
     **options
         Keyword arguments of :func:`eftcli.simulate.simulate`.
     """
+    from ..errors import OptionError
     from .core import simulate, simulate_many
 
+    warning = command_steps(command)
+    if warning and not allow_step:
+        raise OptionError(f"{warning}; taper it to zero, or rehearse it anyway with --allow-step")
     if not levels:
         levels = (1.0,)
+    labels = [f"level_{lv:g}" for lv in levels]
+    if len(set(labels)) != len(labels):
+        # found in acceptance: --level 0.9,0.90 ended in an HDF5 traceback
+        raise OptionError(f"compensation levels (--level) repeat: {', '.join(labels)}")
+    if options.get("compensation", "none") == "none" and tuple(levels) != (1.0,):
+        raise OptionError(
+            f"compensation levels {', '.join(f'{lv:g}' for lv in levels)} (--level) need "
+            "a compensation (--compensation linear or nonlinear)"
+        )
     if len(levels) == 1:
         results = [simulate(cfg, command, level=levels[0], **options)]
         labels = ["run"]
@@ -278,6 +337,5 @@ def rehearse(
         results = simulate_many(
             cfg, command, [{"level": lv} for lv in levels], workers=workers, **options
         )
-        labels = [f"level_{lv:g}" for lv in levels]
     summaries = [summarize(cfg, r, command, expected=expected) for r in results]
     return Rehearsal(tuple(labels), tuple(results), tuple(summaries))

@@ -82,6 +82,11 @@ def _sweep(amplitude: float, f_max: float, duration: float, dt: float) -> np.nda
     return amplitude * np.sin(np.pi * (f_max / duration) * t**2)  # Section 4.6 sweep
 
 
+#: Fewest samples per cycle of a flow run's sine command (below it the record aliases and
+#: the velocity A x' = Q_L of Appendix 3 cannot be differenced from it), count.
+MIN_POINTS_PER_CYCLE = 10
+
+
 def valve_sweep(
     cfg,
     *,
@@ -129,6 +134,12 @@ def valve_sweep(
         ("rate", rate),
     ):
         _check(n, v)
+    if f_max >= rate / 2:
+        # the sampled sweep itself would alias (found in acceptance: 400 Hz at 500 Hz ran)
+        raise OptionError(
+            f"sweep end frequency f_max (--f-max) {f_max:g} Hz must be below half the "
+            f"sample rate (--rate {rate:g} Hz: {rate / 2:g} Hz)"
+        )
     dt = 1.0 / rate
     cmd = Trace(
         _sweep(amplitude, f_max, duration, dt),
@@ -258,6 +269,13 @@ def flow_run(
 
     _check("amplitude", amplitude)
     _check("rate", rate)
+    half_stroke = 0.5 * cfg.require("actuator.stroke", "the flow run")
+    if amplitude > half_stroke:
+        # found in acceptance: a 30-in amplitude on a 10-in (+-5 in) actuator ran
+        raise OptionError(
+            f"amplitude (--amplitude) {amplitude:g} in exceeds the actuator's half stroke "
+            f"{half_stroke:g} in ([actuator] stroke / 2; Appendix 3 runs up to 90% of it)"
+        )
     if int(cycles) < 1:
         raise OptionError(f"cycles must be at least 1, got {cycles!r}")
     curve = (
@@ -270,6 +288,13 @@ def flow_run(
         if frequency is None
         else _check("frequency", frequency)
     )
+    if rate < MIN_POINTS_PER_CYCLE * f:
+        # found in acceptance: --rate 5 for a 3.4-Hz run wrote an aliased record
+        raise OptionError(
+            f"sample rate (--rate) {rate:g} Hz is too low for the {f:.3g}-Hz run: "
+            f"give at least {MIN_POINTS_PER_CYCLE} samples per cycle "
+            f"({MIN_POINTS_PER_CYCLE * f:.3g} Hz)"
+        )
     dt = 1.0 / rate
     n = int(round(cycles / f / dt))
     t = np.arange(n + 1) * dt

@@ -1,8 +1,13 @@
 """Compile the simulator's numba kernels once, at install time (``make venv`` runs this).
 
 numba caches the compiled machine code beside the source (``cache=True``), so after
-this one-off compilation every ``eft simulate`` starts in about half a second
-instead of paying the 2-3 s first compilation.  Run: ``python -m eftcli.simulate.warmup``.
+this one-off compilation every ``eft simulate`` starts in about half a second instead of
+paying the first compilation (about 2 s; ``benchmarks/bench_simulate.py`` measures both).
+The kernel has two specialisations, compiled only when first needed: force control of the
+structure (``eft simulate``, with the DSP compensation) and the other control modes and
+loads (``eft synth``); this compiles both, and the DSP routine used on its own
+(:func:`eftcli.simulate.dsp.compensation_series`) and the spring of the static-load
+experiment.  Run: ``python -m eftcli.simulate.warmup``.
 """
 
 from __future__ import annotations
@@ -11,13 +16,17 @@ import time
 
 
 def warm_up() -> float:
-    """Run two tiny simulations (with and without compensation) and return the seconds taken."""
+    """Run tiny simulations (force control with compensation, an open-loop valve test), the
+    DSP routine and the spring once; return the seconds taken."""
     import numpy as np
 
     from ..config import from_dict
     from ..data import Trace
     from ..flowtable import FlowCurve
     from . import simulate
+    from .dsp import DspParams, compensation_series
+    from .kernel import spring_series
+    from .model import PlantParams
 
     cfg = from_dict(
         {
@@ -48,8 +57,12 @@ def warm_up() -> float:
         0.1 * np.sin(2 * np.pi * 2 * t) * np.sin(np.pi * t / t[-1]), 0.002, "kip", name="force"
     )
     t0 = time.perf_counter()
-    simulate(cfg, command)
     simulate(cfg, command, flow=FlowCurve.thesis_table_4_2(), compensation="nonlinear")
+    volts = Trace(np.sin(2 * np.pi * 5 * t), 0.002, "V", name="valve_command")
+    simulate(cfg, volts, control="valve", load="blocked")
+    dsp = DspParams.from_config(cfg, None, "linear")
+    compensation_series(dsp, t, t, t, t)
+    spring_series(PlantParams.from_config(cfg).packed(), t)  # eft synth static-load
     return time.perf_counter() - t0
 
 
