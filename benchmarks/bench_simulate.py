@@ -2,11 +2,18 @@
 nonlinear model with nonlinear compensation (Table 4.2 flow curve), against a
 straightforward ``scipy.integrate.solve_ivp`` implementation of the same equations.
 
-Prints: the start-up cost measured in fresh processes with a temporary ``NUMBA_CACHE_DIR``,
-separately for a cold compilation (empty cache) and for a cached start (the kernels loaded
-from the cache, as after ``make venv``'s warm-up), the wall time of the sweep and its speed relative to real
-time, the step-halving convergence check, and the solve_ivp comparison (time and the
-largest force difference).
+Prints:
+
+* the machine's load average (other processes slow every timing below);
+* the start-up cost, each measured in fresh processes (best and each of three) with a
+  temporary ``NUMBA_CACHE_DIR``: a cold compilation (empty cache: numba compiles the
+  kernels from scratch, as on a first run without ``make venv``'s warm-up) and a cached
+  start (the kernels loaded from the cache, as on every later run); imports and the first
+  (0.1-s) simulation separately, and the whole process including the interpreter;
+* the wall time of the 32-s sweep (best of five, after a warm-up run) and its speed
+  relative to real time, at the step the model chooses;
+* the step-halving convergence check (force change against its peak);
+* the solve_ivp reference: its time and the largest force difference.
 
 Run: ``.venv/bin/python benchmarks/bench_simulate.py [--quick]`` (``--quick`` integrates the
 solve_ivp reference over the first 8 s only and scales its time).

@@ -365,7 +365,7 @@ def test_cli_step_command_is_refused_unless_allowed(tmp_path, first, last, word)
         app, ["simulate", str(p), "-c", str(SYSTEM), "--out", str(out), "--allow-step"]
     )
     assert res.exit_code == 0, res.output
-    assert "WARNING" in res.output and word in res.output
+    assert "warning:" in res.output and word in res.output
     import h5py
 
     with h5py.File(out) as fh:

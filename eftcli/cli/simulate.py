@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG, FORCE, PLOT, STORE, note, print_table, record_step
+from .common import CONFIG, FORCE, PLOT, STORE, note, print_table, record_step, warn
 
 
 class Compensation(StrEnum):
@@ -253,9 +253,7 @@ def simulate(
                 rows.append((key.replace("_", " "), d[key], SUMMARY_UNITS.get(key, "")))
         print_table(f"Simulation {label} of {command_file.name}", rows)
         if summ.step_warning:
-            from rich.markup import escape
-
-            note(f"[bold red]WARNING: {escape(summ.step_warning)} (rehearsed with --allow-step)[/]")
+            warn(f"{summ.step_warning} (rehearsed with --allow-step)")
         if summ.expected_note:
             note(summ.expected_note)
         if res.saturated:
