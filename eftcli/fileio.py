@@ -79,6 +79,16 @@ def check_output(path: str | os.PathLike[str], overwrite: bool = False) -> Path:
     return p
 
 
+def _fsync_directory(directory: Path) -> None:
+    """Make a rename durable (best effort: not every file system allows it)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -104,6 +114,7 @@ def atomic_path(path: str | os.PathLike[str], overwrite: bool = False) -> Iterat
         if dest.exists() and not overwrite:
             raise OutputExistsError(f"{dest}: output exists; pass --force to overwrite it")
         os.replace(tmp_path, dest)
+        _fsync_directory(dest.parent)
     finally:
         if tmp_path.exists():
             tmp_path.unlink()

@@ -41,7 +41,6 @@ import math
 import os
 import re
 import shutil
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,7 +50,7 @@ import numpy as np
 
 from ._version import __version__
 from .errors import FormatError, InputFileError, MissingKeyError, OptionError
-from .fileio import check_input, sha256_file
+from .fileio import atomic_path, check_input, sha256_file
 
 FORMAT = "eftcli-campaign"
 FORMAT_VERSION = 1
@@ -400,75 +399,60 @@ def record_result(
     dest = Path(store)
     if not dest.parent.is_dir() and str(dest.parent):
         raise InputFileError(f"{dest}: directory {dest.parent} does not exist")
-    with _locked(dest):
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-        os.close(fd)
-        tmp = Path(tmp_name)
-        try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, dest.stat().st_mode & 0o777 if dest.exists() else 0o666 & ~umask)
-            if dest.exists():
-                _open_read(dest).close()  # refuse to extend a file that is not ours
-                shutil.copyfile(dest, tmp)
-                mode = "r+"
-            else:
-                mode = "w"
-            with h5py.File(tmp, mode, track_order=True) as f:
-                if mode == "w":
-                    f.attrs["format"] = FORMAT
-                    f.attrs["format_version"] = FORMAT_VERSION
-                    f.attrs["created_utc"] = utc_now()
-                    f.attrs["tool_version"] = __version__
-                sg = f.require_group("steps/" + step)
-                sg.attrs["eft_step"] = True
-                numbers = [int(m.group(1)) for k in sg if (m := _VERSION_RE.match(k))]
-                number = max(numbers, default=0) + 1
-                vname = f"v{number:03d}"
-                vg = sg.create_group(vname, track_order=True)
-                vg.attrs.update(
-                    {
-                        "step": step,
-                        "version": number,
-                        "status": status,
-                        "note": note,
-                        "created_utc": utc_now(),
-                        "command_line": command_line,
-                        "tool_version": __version__,
-                        # Relative input paths are resolved against this directory later.
-                        "workdir": os.getcwd(),
-                    }
-                )
-                rg = vg.create_group("result", track_order=True)
-                for key, value in result.items():
-                    _write_value(rg, str(key), value, units.get(str(key)))
-                _write_files(vg, "inputs", in_recs)
-                _write_files(vg, "outputs", out_recs)
-                tg = vg.create_group("tables", track_order=True)
-                for name, cols in tabs.items():
-                    g = tg.create_group(name, track_order=True)
-                    for col, arr in cols.items():
-                        if arr.dtype == object:
-                            ds = g.create_dataset(col, data=arr, dtype=h5py.string_dtype())
-                        else:
-                            ds = g.create_dataset(col, data=arr)
-                        unit = units.get(f"{name}.{col}", units.get(col))
-                        if unit:
-                            ds.attrs["units"] = unit
-                sg.attrs["current"] = vname  # the pointer moves last
-                path = vg.name
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-            os.replace(tmp, dest)
-            with contextlib.suppress(OSError):
-                dir_fd = os.open(dest.parent, os.O_RDONLY)
-                try:
-                    os.fsync(dir_fd)
-                finally:
-                    os.close(dir_fd)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+    # Copy-on-write: the new version is added to a copy, which replaces the file only when
+    # complete (fileio.atomic_path); an interrupted write leaves the old file untouched.
+    with _locked(dest), atomic_path(dest, overwrite=True) as tmp:
+        if dest.exists():
+            _open_read(dest).close()  # refuse to extend a file that is not ours
+            shutil.copyfile(dest, tmp)
+            mode = "r+"
+        else:
+            mode = "w"
+        with h5py.File(tmp, mode, track_order=True) as f:
+            if mode == "w":
+                f.attrs["format"] = FORMAT
+                f.attrs["format_version"] = FORMAT_VERSION
+                f.attrs["created_utc"] = utc_now()
+                f.attrs["tool_version"] = __version__
+            sg = f.require_group("steps/" + step)
+            sg.attrs["eft_step"] = True
+            numbers = [int(m.group(1)) for k in sg if (m := _VERSION_RE.match(k))]
+            number = max(numbers, default=0) + 1
+            vname = f"v{number:03d}"
+            vg = sg.create_group(vname, track_order=True)
+            vg.attrs.update(
+                {
+                    "step": step,
+                    "version": number,
+                    "status": status,
+                    "note": note,
+                    "created_utc": utc_now(),
+                    "command_line": command_line,
+                    "tool_version": __version__,
+                    # Relative input paths are resolved against this directory later.
+                    "workdir": os.getcwd(),
+                }
+            )
+            rg = vg.create_group("result", track_order=True)
+            for key, value in result.items():
+                _write_value(rg, str(key), value, units.get(str(key)))
+            _write_files(vg, "inputs", in_recs)
+            _write_files(vg, "outputs", out_recs)
+            tg = vg.create_group("tables", track_order=True)
+            for name, cols in tabs.items():
+                g = tg.create_group(name, track_order=True)
+                for col, arr in cols.items():
+                    if arr.dtype == object:
+                        ds = g.create_dataset(col, data=arr, dtype=h5py.string_dtype())
+                    else:
+                        ds = g.create_dataset(col, data=arr)
+                    unit = units.get(f"{name}.{col}", units.get(col))
+                    if unit:
+                        ds.attrs["units"] = unit
+            sg.attrs["current"] = vname  # the pointer moves last
+            path = vg.name
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
     return str(path)
 
 
