@@ -101,9 +101,10 @@ def test_result_json(sdof_system):
     r = check_capacity(load_system(sdof_system), sweep(0.5))
     d = r.to_dict()
     json.dumps(d, allow_nan=False)
-    # The five checks of Appendix 3 in its order, then no step at either end of the command
-    # (this count was 5 before the end checks were added).
-    assert d["flow_curve"] == "linear K_v" and len(d["checks"]) == 7
+    # The five checks of Appendix 3 in its order, then no step at either end of the command,
+    # then the actuator stroke (the system file gives it; counts were 5, then 7, as checks
+    # were added).
+    assert d["flow_curve"] == "linear K_v" and len(d["checks"]) == 8
     assert [c["name"] for c in d["checks"]] == [
         "peak effective force",
         "peak structural velocity",
@@ -112,7 +113,23 @@ def test_result_json(sdof_system):
         "structural damping ratio",
         "force at command start",
         "force at command end",
+        "peak structural displacement",
     ]
+
+
+def test_displacement_beyond_half_the_stroke_fails(sdof_system):
+    """A command that would drive the cart past the actuator's +-5 in travel is refused."""
+    cfg = load_system(sdof_system)
+    r = check_capacity(cfg, sweep(0.5))
+    item = {c.name: c for c in r.items}["peak structural displacement"]
+    assert item.limit == pytest.approx(5.0) and item.passed
+    # A slow 14 kip push (quasi-static, well below the 17.5 kip force limit): beyond the 1 in
+    # precompression the stiffness is 2 kip/in, so x = 1 + (14 - 3.96)/2 = 6.0 in > 5 in.
+    t = np.arange(0, 20.0, 0.002)
+    f = 14.0 * np.sin(np.pi * t / t[-1]) ** 2
+    r = check_capacity(cfg, Trace(f, 0.002, "kip"))
+    item = {c.name: c for c in r.items}["peak structural displacement"]
+    assert item.value > 5.0 and not item.passed and not r.passed
 
 
 def test_a_step_at_either_end_of_the_command_fails(sdof_system):

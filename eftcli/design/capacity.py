@@ -20,7 +20,11 @@ For an effective-force command F(t) (kip) and a system file:
    that does not end at zero leaves a step when the signal generator drops back to 0 V.
    A step excites the lightly damped servovalve mode (Section 5.1.2) and, in force
    control, slams the structure; the commands ``eft make-command`` writes are tapered to
-   exactly 0 at both ends (Section 6.1.2 plays the file sample by sample).
+   exactly 0 at both ends (Section 6.1.2 plays the file sample by sample);
+7. when ``actuator.stroke`` is given, the peak |x| of the expected response against half the
+   stroke (the piston starts centred, so it can travel +-stroke/2 before it hits an end
+   stop).  Appendix 3 does not list it, but an effective force that drives the structure
+   beyond the actuator's travel cannot be applied at all.
 
 A limit exceeded is a verdict, not an error: :class:`CapacityCheck.passed` is False and the
 command line exits with code 1.  Bad input raises :class:`~eftcli.errors.EftError`.
@@ -287,6 +291,21 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
             "a command must end at 0: the signal generator returns to 0 V after the last sample",
         ),
     )
+    stroke = cfg.optional("actuator.stroke")
+    if stroke is not None:
+        k_d = int(np.argmax(np.abs(resp.displacement)))
+        items = (
+            *items,
+            CheckItem(
+                "peak structural displacement",
+                float(abs(resp.displacement[k_d])),
+                stroke / 2.0,
+                "in",
+                "max",
+                float(t[k_d]),
+                f"half the actuator stroke {stroke:g} in (piston centred at the start)",
+            ),
+        )
     xv.setflags(write=False)
     return CapacityCheck(
         items,
