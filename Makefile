@@ -182,8 +182,10 @@ $(S)/check-$(1): $(S)/command-$(1) $(S)/flow $(SYSTEM) $(S)/check-$(1).opts | $(
 	  if [ $$$$rc -eq 0 ]; then st=ok; elif [ $$$$rc -eq 1 ]; then st=failed; else exit $$$$rc; fi; \
 	  files="$(B)/check-$(1).txt"; test -f $(B)/check-$(1).json && files="$$$$files $(B)/check-$(1).json"; \
 	  $(EFT) store add $(STORE) check/$(1) $$$$files --status $$$$st $(CHECK_UNITS) --input $(B)/commands/$(1).txt --input $(SYSTEM) \
-	    $$$$(test -f $(B)/flow.csv && echo --input $(B)/flow.csv) --command "eft check $(B)/commands/$(1).txt --config $(SYSTEM)" >/dev/null || exit $$$$?; \
-	  if [ $$$$st = failed ]; then echo "[check/$(1)] a capacity limit is exceeded: the chain stops here (see $(B)/check-$(1).txt)"; exit 1; fi; \
+	    $$$$(test -f $(B)/flow.csv && echo --input $(B)/flow.csv) --command "eft check $(B)/commands/$(1).txt --config $(SYSTEM) $$(FLOW_OPT) $$(CHECK_OPTS)" >/dev/null || exit $$$$?; \
+	  if [ $$$$st = failed ]; then \
+	    rm -f $(S)/rehearse-$(1) $(B)/rehearse/$(1).h5 $(B)/rehearse/$(1).png $(S)/report $(B)/report.html; \
+	    echo "[check/$(1)] a capacity limit is exceeded: the chain stops here (see $(B)/check-$(1).txt); earlier rehearsal and report outputs removed"; exit 1; fi; \
 	  echo ok > $$@; \
 	fi
 

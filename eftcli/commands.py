@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -103,6 +104,29 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
     return Trace(values, dt, "kip", name="force", provenance=prov)
 
 
+_NOTE_MASS = re.compile(r"mass ([-+0-9.eE]+) kip\*s\^2/in")
+
+
+def mass_warnings(trace: Trace, mass: float) -> list[str]:
+    """Compare the mass a command was made for (from its ``eft make-command`` note) with ``mass``.
+
+    A command scaled for another structure applies the wrong effective force (Eq. 1.2).
+    Returns a warning when the two differ by more than 1 %, else an empty list (files
+    without the note, e.g. sweeps, are not compared).
+    """
+    m = _NOTE_MASS.search(trace.provenance.description)
+    if m is None:
+        return []
+    made_for = float(m.group(1))
+    if abs(made_for - mass) <= 0.01 * mass:
+        return []
+    return [
+        f"{Path(trace.provenance.source).name} was made for a mass of {made_for:.6g} kip*s^2/in, "
+        f"the system file gives {mass:.6g} kip*s^2/in ({100 * (made_for / mass - 1):+.1f}%): "
+        "P_eff = -m a_g is wrong for this structure"
+    ]
+
+
 def format_command(trace: Trace, note: str) -> str:
     """Return the Appendix 5 text of a force trace (values with 10 significant digits)."""
     if trace.units != "kip":
@@ -143,7 +167,7 @@ class CommandResult:
     scale : float
         Factor applied to the record's accelerations.
     pga : float
-        Peak ground acceleration of the scaled record segment, g.
+        Peak ground acceleration of the command as played (scaled, tapered segment), g.
     mass : float
         Structural mass, kip*s^2/in.
     source_dt : float
@@ -154,6 +178,10 @@ class CommandResult:
         Whether a cosine taper was applied at that end.
     taper : float
         Taper length, s.
+    taper_peak_loss : float
+        Fraction by which the taper lowered the segment's peak acceleration (0 when the
+        strongest sample lies outside the taper windows).  With ``pga`` the scale makes up
+        for it; with ``scale`` the command's peak is that much lower than the record's.
     """
 
     trace: Trace
@@ -166,6 +194,7 @@ class CommandResult:
     tapered_start: bool
     tapered_end: bool
     taper: float
+    taper_peak_loss: float = 0.0
 
     def note(self) -> str:
         """The command file's note line (source, component, scale, mass, source dt)."""
@@ -200,6 +229,7 @@ class CommandResult:
             "tapered_start": self.tapered_start,
             "tapered_end": self.tapered_end,
             "taper_s": self.taper,
+            "taper_peak_loss": self.taper_peak_loss,
         }
 
 
@@ -305,7 +335,8 @@ def make_command(
     scale : float, optional
         Factor on the accelerations (default 1).  Exclusive with ``pga``.
     pga : float, optional
-        Target peak ground acceleration of the segment, g.  Exclusive with ``scale``.
+        Target peak ground acceleration of the command as played (after the taper), g.
+        Exclusive with ``scale``.
     start, end : float, optional
         Segment of the record to use, s of record time (default: all of it).
     dt : float
@@ -352,6 +383,10 @@ def make_command(
     if seg_end <= seg_start:
         raise OptionError(f"--end {seg_end:g} s must be after --start {seg_start:g} s")
     acc, t0 = resample(record, dt, max(seg_start, t_first), min(seg_end, t_last))
+    # Taper first, scale second: with --pga the command actually played then reaches the
+    # target even when the record's strongest sample lies inside a taper window.
+    raw_peak = float(np.max(np.abs(acc)))
+    acc, tap0, tap1 = _apply_ends(acc, dt, taper, "segment")
     peak_acc = float(np.max(np.abs(acc)))
     if pga is not None:
         if not (math.isfinite(pga) and pga > 0):
@@ -364,7 +399,6 @@ def make_command(
         if not (math.isfinite(factor) and factor > 0):
             raise OptionError(f"--scale must be positive, got {scale!r}")
     force = -mass * factor * acc  # P_eff = -m a_g, Eq. (1.2): kip
-    force, tap0, tap1 = _apply_ends(force, dt, taper, "segment")
     trace = Trace(
         force,
         dt,
@@ -390,6 +424,7 @@ def make_command(
         tap0,
         tap1,
         taper,
+        1.0 - peak_acc / raw_peak if raw_peak > 0 else 0.0,
     )
 
 
@@ -470,6 +505,7 @@ __all__ = [
     "fourier_amplitude",
     "make_command",
     "make_sweep",
+    "mass_warnings",
     "read_command",
     "resample",
     "write_command",

@@ -42,6 +42,9 @@ class KeySpec:
     source: str = ""
     default: float | None = None
     allow_zero: bool = True
+    #: Largest plausible value in ``unit``; beyond it the value is taken as a unit mistake
+    #: (psi for ksi, ms for s, percent for a fraction) and refused.
+    maximum: float | None = None
 
 
 # Schema: table -> key -> spec.  Order is the order printed by `eft config check`.
@@ -51,7 +54,7 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
         "weight": KeySpec("kip", "structural weight W (m = W/g)", "Section 4.4", allow_zero=False),
         "stiffness": KeySpec("kip/in", "initial stiffness k", "Eq. 3.38, Fig. 4.10"),
         "damping": KeySpec("kip*s/in", "viscous damping coefficient c", "Eq. 3.38"),
-        "damping_ratio": KeySpec("-", "viscous damping ratio zeta", "Section 4.4"),
+        "damping_ratio": KeySpec("-", "viscous damping ratio zeta", "Section 4.4", maximum=1.0),
         "friction": KeySpec("kip", "Coulomb friction F_c", "Eq. 3.38", default=0.0),
         "stiffness_2": KeySpec(
             "kip/in", "second (reduced or post-yield) stiffness", "Sections 4.4, 8"
@@ -82,7 +85,7 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
             "gpm", "rated flow at the rated pressure drop", "Appendix 3", allow_zero=False
         ),
         "rated_pressure": KeySpec(
-            "ksi", "pressure drop of the ratings", "Appendix 3", allow_zero=False
+            "ksi", "pressure drop of the ratings", "Appendix 3", allow_zero=False, maximum=20.0
         ),
         "initial_flow_gain": KeySpec(
             "in^3/s",
@@ -97,11 +100,13 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
             allow_zero=False,
         ),
         "gain": KeySpec("1/V", "valve gain K_s", "Eq. 3.47, Eq. 4.5", allow_zero=False),
-        "delay": KeySpec("s", "response delay T_d", "Eq. 4.6, Section 4.2.3"),
+        "delay": KeySpec("s", "response delay T_d", "Eq. 4.6, Section 4.2.3", maximum=0.1),
         "pilot_flow_gain": KeySpec(
             "in^3/s/V", "pilot-stage flow gain K_vp", "Eq. 3.4, Eq. 4.3", allow_zero=False
         ),
-        "pilot_time_constant": KeySpec("s", "pilot-stage time constant tau", "Eq. 3.4, Eq. 4.1"),
+        "pilot_time_constant": KeySpec(
+            "s", "pilot-stage time constant tau", "Eq. 3.4, Eq. 4.1", maximum=0.1
+        ),
         "spool_area": KeySpec("in^2", "main-stage spool area A_v", "Eq. 3.6", allow_zero=False),
         "lvdt_gain": KeySpec(
             "V/in", "spool LVDT sensitivity K_3", "Eq. 3.3, Eq. 4.4", allow_zero=False
@@ -116,14 +121,22 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
             "supply pressure P_s (effective drop across the valve)",
             "Eq. 3.24, Section 7.1.2",
             allow_zero=False,
+            maximum=20.0,
         ),
         "bulk_modulus": KeySpec(
-            "ksi", "effective bulk modulus beta_e", "Eq. 3.37", default=100.0, allow_zero=False
+            "ksi",
+            "effective bulk modulus beta_e",
+            "Eq. 3.37",
+            default=100.0,
+            allow_zero=False,
+            maximum=1000.0,
         ),
     },
     "controller": {
         "p_gain": KeySpec("-", "proportional gain G_p", "Eq. 3.1, Section 4.5"),
-        "d_gain": KeySpec("s", "derivative gain G_d", "Eq. 3.1, Section 4.5", default=0.0),
+        "d_gain": KeySpec(
+            "s", "derivative gain G_d", "Eq. 3.1, Section 4.5", default=0.0, maximum=0.05
+        ),
         "force_conversion": KeySpec(
             "V/kip", "force conversion factor C_F", "Section 3.2.1", allow_zero=False
         ),
@@ -136,10 +149,10 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
             "V/(in/s)", "velocity transducer sensitivity S_v", "Eq. 6.2", allow_zero=False
         ),
         "alpha": KeySpec(
-            "-", "phase-lead constant alpha", "Eq. 5.6", default=0.1, allow_zero=False
+            "-", "phase-lead constant alpha", "Eq. 5.6", default=0.1, allow_zero=False, maximum=0.99
         ),
         "sample_period": KeySpec(
-            "s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False
+            "s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False, maximum=0.01
         ),
     },
 }
@@ -154,6 +167,11 @@ def _positive_or_zero(table: str, key: str, value: Any, spec: KeySpec, where: st
     if v < 0 or (v == 0 and not spec.allow_zero):
         bound = "non-negative" if spec.allow_zero else "positive"
         raise ConfigError(f"{where}: [{table}] {key} must be {bound} ({spec.unit}), got {v:g}")
+    if spec.maximum is not None and v > spec.maximum:
+        raise ConfigError(
+            f"{where}: [{table}] {key} = {v:g} is beyond the plausible {spec.maximum:g} {spec.unit}; "
+            f"the system file takes {spec.unit} (a value in psi, ms or percent?)"
+        )
     return v
 
 
@@ -220,9 +238,11 @@ class SystemConfig:
         if value is None:
             value = SCHEMA[table][key].default
         if value is None:
+            alternative = _ALTERNATIVES.get(dotted)
             raise MissingKeyError(
                 f"{self.source}: [{table}] {key} ({SCHEMA[table][key].unit}, "
                 f"{SCHEMA[table][key].meaning}) is required for {purpose}"
+                + (f"; give it, {alternative}" if alternative else "")
             )
         return float(value)
 
@@ -342,6 +362,38 @@ _DERIVED = {
     "servovalve.gain": _valve_gain,
     "servovalve.delay": _delay,
 }
+
+# What else a missing key can be derived from (for the error message).
+_ALTERNATIVES = {
+    "structure.mass": "or [structure] weight (kip)",
+    "structure.weight": "or [structure] mass (kip*s^2/in)",
+    "structure.damping": "or [structure] damping_ratio",
+    "structure.damping_ratio": "or [structure] damping (kip*s/in)",
+    "actuator.compressibility": "or [actuator] area and stroke (K_a = A stroke / (4 beta_e))",
+    "servovalve.flow_gain": "or [servovalve] initial_flow_gain with rated_pressure and [hydraulics] supply_pressure",
+    "servovalve.gain": "or [servovalve] lvdt_gain and max_stroke (K_s = 1/(K_3 x_vmax))",
+    "servovalve.delay": "or [servovalve] spool_area, lvdt_gain and pilot_flow_gain (Eq. 4.6)",
+}
+
+
+def consistency(cfg: SystemConfig) -> list[str]:
+    """Warnings about given values that disagree with what other given values imply.
+
+    The valve gain K_s given beside the LVDT gain and stroke is compared with
+    1/(K_3 x_vmax) (Eq. 3.47); a difference above 5 % is reported (the simulator uses the
+    inner-loop model, the compensation uses K_s).
+    """
+    out: list[str] = []
+    ks, k3, xv = (cfg.given(f"servovalve.{k}") for k in ("gain", "lvdt_gain", "max_stroke"))
+    if ks is not None and k3 is not None and xv is not None:
+        implied = 1.0 / (k3 * xv)
+        if abs(ks - implied) > 0.05 * implied:
+            out.append(
+                f"[servovalve] gain = {ks:g} 1/V but lvdt_gain and max_stroke imply "
+                f"1/(K_3 x_vmax) = {implied:.4g} 1/V (Eq. 3.47)"
+            )
+    return out
+
 
 # Keys that may not both be given (the second would be derived from the first).
 _EXCLUSIVE = [

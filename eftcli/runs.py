@@ -328,9 +328,12 @@ def read_run(
     lengths = {a.size for a in columns.values()}
     if len(lengths) != 1:
         raise FormatError(f"{p}: datasets have different lengths {sorted(lengths)}")
-    if time in (scale or {}):
-        raise OptionError(f"--scale {time}=...: the time column {time!r} (s) cannot be scaled")
-    _check_units(p, declared, expected, list(scale or {}), time)
+    scale = dict(scale or {})
+    # --scale time=0.001 converts a time column recorded in ms to s.
+    time_factor = scale.pop(time, None)
+    if time_factor is not None and time in columns:
+        columns[time] = columns[time] * time_factor
+    _check_units(p, declared, expected, list(scale), None if time_factor else time)
 
     def where(k: int) -> str:
         return f"line {line_no[k]}" if line_no is not None else f"sample {k}"
@@ -367,6 +370,8 @@ def read_run(
     npts = stacked.shape[0]
     if npts < min_samples:
         raise FormatError(f"{p}: run too short: {npts} samples, at least {min_samples} needed")
+    if time_factor is not None:
+        history.append(f"time scaled by {time_factor:g} (to s)")
     if time in columns:
         t0, dt = _check_time(p, columns.pop(time), where)
     else:

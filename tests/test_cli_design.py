@@ -234,7 +234,9 @@ def test_check_exits_1_for_each_limit_alone(tmp_path, values, failing):
     system = system_with(tmp_path, failing.split()[-1], **values)
     r, d = check_json(tmp_path, short_sweep(tmp_path), system)
     assert r.exit_code == 1, r.output
-    assert "EXCEEDED" in r.output and "verdict: fail" in r.output
+    # A maximum exceeded reads EXCEEDED; a minimum not reached (damping) reads TOO LOW.
+    word = "TOO LOW" if failing == "structural damping ratio" else "EXCEEDED"
+    assert word in r.output and "verdict: fail" in r.output
     assert d["verdict"] == "fail" and failed_checks(d) == [failing]
 
 

@@ -75,3 +75,30 @@ def test_help_does_not_import_heavy_modules():
 def test_unknown_command_is_exit_2():
     res = runner.invoke(app, ["no-such-command"])
     assert res.exit_code == 2
+
+
+def test_usage_errors_are_one_line_with_exit_2(tmp_path):
+    """A bad option value from the shell: one 'error:' line naming the option, exit 2."""
+    cases = [
+        (["make-command", "x.at2", "--pga", "abc", "--out", "y.txt"], "'--pga'"),
+        (
+            ["simulate", "x.txt", "-c", "a.toml", "-o", "b.h5", "--compensation", "foo"],
+            "'--compensation'",
+        ),
+        (["make-command"], "'record'"),
+    ]
+    for args, name in cases:
+        res = subprocess.run(
+            [sys.executable, "-m", "eftcli.cli.main", *args],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+        )
+        assert res.returncode == 2, (args, res.stderr)
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error:") and name in lines[0], res.stderr
+        assert "Traceback" not in res.stderr
+    ok = subprocess.run(
+        [sys.executable, "-m", "eftcli.cli.main", "--version"], capture_output=True, text=True
+    )
+    assert ok.returncode == 0 and "eft" in ok.stdout

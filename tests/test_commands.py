@@ -232,3 +232,34 @@ def test_elcentro_command(elcentro):
     assert t_f == pytest.approx(t_a)
     assert f_peak == pytest.approx(-0.0399 * a_peak, rel=1e-12)
     assert res.trace.samples[0] == 0.0 and res.trace.samples[-1] == 0.0
+
+
+def test_pga_is_reached_even_when_the_taper_covers_the_peak():
+    """The taper is applied before scaling: --pga is the peak of the command as played."""
+    vals = np.zeros(501)
+    vals[5] = 0.4  # the strongest sample lies 0.1 s into the segment, inside the 0.5 s taper
+    vals[100:400] = 0.1 * np.sin(np.arange(300) / 5.0)
+    res = make_command(_record(vals, dt=0.02), mass=0.04, pga=0.3)
+    assert np.max(np.abs(res.trace.samples)) == pytest.approx(0.04 * 0.3 * G, rel=1e-12)
+    assert res.pga == pytest.approx(0.3)
+    assert res.taper_peak_loss == 0.0  # the first sample is 0: no taper needed here
+    vals[0] = 0.05  # now the start must be tapered, and the taper covers the peak at 0.1 s
+    res = make_command(_record(vals, dt=0.02), mass=0.04, pga=0.3)
+    assert res.tapered_start and res.trace.samples[0] == 0.0
+    assert np.max(np.abs(res.trace.samples)) == pytest.approx(0.04 * 0.3 * G, rel=1e-12)
+    assert res.taper_peak_loss > 0.5
+
+
+def test_mass_warnings_compare_the_note_with_the_system_mass(tmp_path):
+    from eftcli.commands import mass_warnings
+
+    res = make_command(_record([0.0, 0.1, 0.0]), mass=0.0777, dt=0.02)
+    path = write_command(tmp_path / "c.txt", res.trace, res.note())
+    tr = read_command(path)
+    assert mass_warnings(tr, 0.0777) == []
+    assert mass_warnings(tr, 0.0777 * 1.005) == []
+    (msg,) = mass_warnings(tr, 0.0401)
+    assert "0.0777" in msg and "0.0401" in msg
+    sweep = make_sweep(0.5, 10.0, 1.0)
+    path = write_command(tmp_path / "s.txt", sweep.trace, sweep.note())
+    assert mass_warnings(read_command(path), 0.04) == []  # a sweep has no mass to compare

@@ -98,3 +98,36 @@ def test_schema_every_key_has_a_unit():
     for table, keys in SCHEMA.items():
         for key, spec in keys.items():
             assert spec.unit, f"{table}.{key}"
+
+
+@pytest.mark.parametrize(
+    "table,key,value",
+    [
+        ("hydraulics", "supply_pressure", 2650.0),  # psi typed for ksi
+        ("servovalve", "rated_pressure", 1000.0),
+        ("hydraulics", "bulk_modulus", 200000.0),
+        ("servovalve", "delay", 5.0),  # ms typed for s
+        ("controller", "d_gain", 0.2),
+        ("compensation", "alpha", 1.0),
+        ("compensation", "sample_period", 0.5),
+        ("structure", "damping_ratio", 3.0),  # percent typed for a fraction
+    ],
+)
+def test_implausible_values_are_unit_mistakes(table, key, value):
+    with pytest.raises(ConfigError, match=rf"\[{table}\] {key} = {value:g} is beyond the plausible"):
+        from_dict({table: {key: value}})
+
+
+def test_missing_key_names_the_alternative():
+    cfg = from_dict({"structure": {"stiffness": 4.0}}, source="s.toml")
+    with pytest.raises(MissingKeyError, match=r"mass .* or \[structure\] weight"):
+        cfg.require("structure.mass", "make-command")
+
+
+def test_consistency_of_valve_gain():
+    from eftcli.config import consistency
+
+    ok = from_dict({"servovalve": {"gain": 0.1, "lvdt_gain": 90.91, "max_stroke": 0.11}})
+    assert consistency(ok) == []
+    off = from_dict({"servovalve": {"gain": 0.5, "lvdt_gain": 90.91, "max_stroke": 0.11}})
+    assert "imply" in consistency(off)[0]

@@ -146,6 +146,10 @@ def test_failing_capacity_check_stops_the_chain(tmp_path: Path) -> None:
     assert _make(args, "-n", "header").returncode == 0  # make writes its option files
     (stamps / "flow").write_text("missing\n")  # the flow step counts as done (not run)
     _bump(stamps / "flow", tmp_path)  # newer than the system file, flow runs and options
+    # Outputs of an earlier, passing run of this command must not survive looking current.
+    (build / "rehearse").mkdir()
+    (build / "rehearse" / "big.h5").write_text("earlier rehearsal")
+    (build / "report.html").write_text("earlier report: all checks pass")
     res = _make(args, "header")
     assert res.returncode != 0, res.stdout
     assert "a capacity limit is exceeded: the chain stops here" in res.stdout
@@ -153,7 +157,9 @@ def test_failing_capacity_check_stops_the_chain(tmp_path: Path) -> None:
     assert not (stamps / "check-big").exists()
     assert not (stamps / "header").exists() and not (build / "eft_nonlinear.h").exists()
     assert not (build / "rehearse").exists() or not any((build / "rehearse").iterdir())
+    assert not (build / "report.html").exists()
     v = store.read_version(build / "campaign.h5", "check/big")
+    assert "--flow" in v.command_line or not (build / "flow.csv").exists()
     assert v.status == "failed"
     assert v.result["verdict"] == "fail"
     assert any(

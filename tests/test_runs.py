@@ -237,8 +237,11 @@ def test_declared_units_must_match_the_analysis_unless_scaled(tmp_path):
     ms = _write_csv(tmp_path / "ms.csv", ["time [ms]", "displacement", "spool"], rows)
     with pytest.raises(FormatError, match=r"time column 'time' is in 'ms'; it must be in s"):
         read_run(ms)
-    with pytest.raises(OptionError, match="cannot be scaled"):
-        read_run(q, scale={"time": 1e-3})
+    # A time column in ms is converted with --scale time=0.001 (the values here are the
+    # same numbers, so the step reads 1000x shorter: 5 us).
+    run_ms = read_run(ms, scale={"time": 1e-3})
+    assert run_ms.dt == pytest.approx(0.005e-3)
+    assert any("time scaled" in h for h in run_ms.provenance.history)
     static = _write_csv(tmp_path / "static.csv", ["displacement", "force [kN]"], [(1, 2)] * 4)
     with pytest.raises(FormatError, match=r"column 'force' is recorded in 'kN'"):
         read_table(static, units={"displacement": "in", "force": "kip"})

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from .common import note, print_table
+from .common import note, print_table, warn
 
 
 def register(app: typer.Typer) -> None:
@@ -20,7 +20,7 @@ def check(
     file: Path = typer.Argument(..., help="System file (TOML; kip, in, s, ksi, in^3/s)."),
 ) -> None:
     """Validate a system file; print each value with its unit and the derived quantities."""
-    from ..config import SCHEMA, load_system, readiness
+    from ..config import SCHEMA, consistency, load_system, readiness
 
     cfg = load_system(file)
     rows = []
@@ -42,4 +42,6 @@ def check(
         ],
         ("step", "status"),
     )
+    for message in consistency(cfg):
+        warn(message)
     note(f"sha256 {cfg.sha256}")

@@ -17,6 +17,7 @@ from .common import (
     note,
     print_table,
     record_step,
+    warn,
     write_result,
 )
 
@@ -309,7 +310,7 @@ def check(
                 i.unit,
                 f"{100 * i.margin:.1f}%",
                 "-" if i.time is None else f"{i.time:.3f}",
-                "ok" if i.passed else "EXCEEDED",
+                "ok" if i.passed else ("EXCEEDED" if i.kind == "max" else "TOO LOW"),
             )
         )
     print_table(
@@ -317,6 +318,15 @@ def check(
         rows,
         ("check", "value", "limit", "unit", "margin", "time (s)", "verdict"),
     )
+    from ..commands import mass_warnings
+
+    for message in mass_warnings(command, cfg.require("structure.mass", "eft check")):
+        warn(message)
+    if curve is None:
+        warn(
+            "no --flow: the spool check used the linear Q = K_v x_v (Eq. 3.45), which overstates "
+            "the valve's flow at large openings; give the identified flow table (eft identify flow)"
+        )
     note(f"verdict: {result.verdict}")
     data = result.to_dict()
     write_result(out, data, force)

@@ -21,6 +21,7 @@ from .common import (
     note,
     print_table,
     record_step,
+    warn,
     write_result,
 )
 
@@ -29,7 +30,8 @@ SCALE = typer.Option(
     None,
     "--scale",
     help="COL=FACTOR: multiply a column after reading, e.g. spool=0.1 for a spool LVDT in V "
-    "(10 V = 100 % opening); repeatable. Factor in project units per recorded unit.",
+    "(10 V = 100 % opening) or time=0.001 for a time column in ms; repeatable. Factor in "
+    "project units (in, s, kip, fraction) per recorded unit.",
 )
 DROP_NAN = typer.Option(
     False, "--drop-nan", help="Trim rows with missing values at the start and end of a run."
@@ -319,6 +321,12 @@ def flow(
             ("identified / specified", r.initial_gain / spec, "-"),
         ]
     print_table("Summary", summary)
+    if spec is not None and not 0.7 <= r.initial_gain / spec <= 1.3:
+        warn(
+            f"the identified initial flow gain is {r.initial_gain / spec:.3g} x the specified K_v: "
+            "check the units of the runs (time in s, displacement in in, spool as a fraction; "
+            "see --scale) before using this flow table"
+        )
     for run in r.runs:
         note(
             f"{run.name}: spool {float(run.spool_samples.min()):+.3f} to "

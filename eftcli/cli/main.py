@@ -25,7 +25,30 @@ def _report_error(exc: BaseException) -> None:
 
 
 class EftGroup(TyperGroup):
-    """Root command group: turns every :class:`EftError` into one line and exit code 2."""
+    """Root command group: turns every :class:`EftError` into one line and exit code 2.
+
+    Usage errors of the option parser (a bad number, an unknown choice, a missing option)
+    are also printed as one ``error:`` line naming the option, with exit code 2.
+    """
+
+    def main(self, *args, standalone_mode: bool = True, **kwargs):  # type: ignore[no-untyped-def,override]
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+        except Exception as exc:
+            # The parser's exceptions (vendored by typer) carry format_message and exit_code.
+            if type(exc).__name__ == "NoArgsIsHelpError":  # `eft` alone: the help text
+                typer.echo(exc.format_message())  # type: ignore[attr-defined]
+                sys.exit(exc.exit_code)  # type: ignore[attr-defined]
+            if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
+                typer.echo(f"error: {exc.format_message()} (see --help)", err=True)
+                sys.exit(exc.exit_code)
+            if type(exc).__name__ == "Abort":
+                typer.echo("aborted", err=True)
+                sys.exit(1)
+            raise
+        sys.exit(rv if isinstance(rv, int) else 0)
 
     def invoke(self, ctx):  # type: ignore[no-untyped-def]
         try:

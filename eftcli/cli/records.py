@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from .common import FORCE, PLOT, note, print_table
+from .common import FORCE, PLOT, note, print_table, warn
 
 
 class Units(StrEnum):
@@ -145,6 +145,16 @@ def make_command(
             ("segment", f"{res.start:g} to {res.end:g}", "s"),
         ],
     )
+    if res.taper_peak_loss > 1e-3:
+        what = (
+            "the command was scaled to reach the target anyway"
+            if pga is not None
+            else ("the command's peak is that much below the scaled record's")
+        )
+        warn(
+            f"the taper lowers the segment's strongest sample by {100 * res.taper_peak_loss:.1f}%: "
+            f"{what}; start the segment earlier or shorten --taper to keep the record's peak intact"
+        )
     for end_name, tapered in (("start", res.tapered_start), ("end", res.tapered_end)):
         if tapered:
             note(

@@ -16,7 +16,7 @@ FREEVIB_RUN := $(SD)/free_vibration.csv
 # Commands (Section 8.5): the synthetic record at 0.29 g (the El Centro level of
 # Section 8.5.1) and the 2-kip sinesweep of Section 8.5.3 (Fig. 8.28), 0-10 Hz.
 COMMANDS := record sweep
-CMD_record := make-command sample_data/synthetic_record.at2 --config $(SYSTEM) --pga 0.29 --start 2 --end 22
+CMD_record := make-command sample_data/synthetic_record.at2 --config $(SYSTEM) --pga 0.29 --start 1 --end 21
 CMD_record_INPUTS := sample_data/synthetic_record.at2 $(SYSTEM)
 CMD_sweep := make-sweep --amplitude 2.0 --f-max 10 --duration 32 --dt 0.002
 CMD_sweep_INPUTS :=

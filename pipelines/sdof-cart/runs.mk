@@ -15,7 +15,7 @@ FREEVIB_RUN := $(SD)/free_vibration.csv
 # Commands (Section 6.1.2): the synthetic record at 0.2 g, and the 2-kip 0-10 Hz sweep
 # of the Chapter 5-6 tests.  CMD_<name> = eft command and options; _INPUTS = files read.
 COMMANDS := record sweep
-CMD_record := make-command sample_data/synthetic_record.at2 --config $(SYSTEM) --pga 0.2 --start 2 --end 22
+CMD_record := make-command sample_data/synthetic_record.at2 --config $(SYSTEM) --pga 0.2 --start 1 --end 21
 CMD_record_INPUTS := sample_data/synthetic_record.at2 $(SYSTEM)
 CMD_sweep := make-sweep --amplitude 2.0 --f-max 10 --duration 32 --dt 0.002
 CMD_sweep_INPUTS :=
