@@ -1,8 +1,8 @@
 """Constants of the velocity feedback compensation for the DSP (Sections 5.2, 5.4.1, 6.3).
 
 * :func:`lead_coefficients` - the discrete phase-lead network, Eq. (6.3)/(6.4).
-* :func:`lead_time` - the lead time T_ld = T_d / (1 - alpha), Eq. (5.6), less the
-  controller's own lead G_d / G_p (Section 5.4.1).
+* :func:`lead_time` - the lead time T_ld = (T_d - G_d / G_p) / (1 - alpha): Eq. (5.6)
+  for the servovalve delay less the controller's own lead G_d / G_p (Section 5.4.1).
 * :func:`design_compensation` - everything ``eft design compensation`` reports: K_c
   (Eq. 6.2), T_ld, the lead coefficients, the low-frequency tracking error RF
   (Eq. 5.4), K_v (Eq. 4.7), the servovalve delay model (Eq. 4.6) and the equipment
