@@ -254,7 +254,7 @@ class CompensationDesign:
     controller_lead : float
         G_d / G_p, s (Section 5.4.1).
     lead_time : float
-        T_ld = T_d/(1 - alpha) - G_d/G_p, s (Eq. 5.6).
+        T_ld = (T_d - G_d/G_p)/(1 - alpha), s (Eq. 5.6).
     sample_period : float
         DSP sample period T, s.
     lead_coefficients : tuple of float
