@@ -432,3 +432,26 @@ def test_repeated_levels_are_refused_without_a_traceback(tmp_path, command_file)
     res = runner.invoke(app, [*args, "--level", "0.9,0.90", "--out", str(out)])
     assert res.exit_code == 2 and res.output.startswith("error:"), res.output
     assert "repeat" in res.output and not out.exists()
+
+
+def test_rehearsal_warnings_name_each_concern():
+    from eftcli.config import from_dict
+    from eftcli.simulate.results import rehearsal_warnings
+
+    cfg = from_dict({"actuator": {"stroke": 10.0}})
+    calm = {
+        "peak_spool": 0.3,
+        "peak_displacement_simulated": 1.0,
+        "peak_tracking_error": 0.05,
+        "peak_command": 2.0,
+    }
+    assert rehearsal_warnings(cfg, calm, linear_flow=False) == []
+    wild = {
+        "peak_spool": 0.82,
+        "peak_displacement_expected": 6.5,
+        "peak_tracking_error": 6.7,
+        "peak_command": 9.3,
+    }
+    text = " ".join(rehearsal_warnings(cfg, wild, linear_flow=True))
+    for words in ("linear Q = K_v x_v", "60%", "half the 10 in stroke", "72% of the peak command"):
+        assert words in text

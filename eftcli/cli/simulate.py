@@ -256,7 +256,9 @@ def simulate(
             if key in d:
                 rows.append((key.replace("_", " "), d[key], SUMMARY_UNITS.get(key, "")))
         print_table(f"Simulation {label} of {command_file.name}", rows)
-        for message in _rehearsal_warnings(cfg, d, flow is None):
+        from ..simulate.results import rehearsal_warnings
+
+        for message in rehearsal_warnings(cfg, d, linear_flow=flow is None):
             warn(message)
         if summ.step_warning:
             warn(f"{summ.step_warning} (rehearsed with --allow-step)")
@@ -323,30 +325,6 @@ def _write(sr, out: Path, force: bool, title: str) -> None:
     ]
     print_table(title, [("samples", sr.run.npts, ""), *rows])
     note(f"wrote {csv_path} and {truth}")
-
-
-def _rehearsal_warnings(cfg, summary: dict, linear_flow: bool) -> list[str]:
-    """What a lab must read before running this command on the real system."""
-    out = []
-    if linear_flow:
-        out.append(
-            "no --flow: the plant and the compensator used the linear Q = K_v x_v (Eq. 3.45); "
-            "spool demand at large openings is understated - give the identified flow table"
-        )
-    spool = summary.get("peak_spool")
-    if spool is not None and spool > 0.6:
-        out.append(f"peak spool opening {spool:.2f} exceeds the 60% limit of Appendix 3")
-    stroke = cfg.optional("actuator.stroke")
-    for key in ("peak_displacement_simulated", "peak_displacement_expected"):
-        x = summary.get(key)
-        if stroke is not None and x is not None and x > stroke / 2:
-            out.append(f"{key.replace('_', ' ')} {x:.3g} in exceeds half the {stroke:g} in stroke")
-    err, peak = summary.get("peak_tracking_error"), summary.get("peak_command")
-    if err is not None and peak and err > 0.1 * peak:
-        out.append(
-            f"peak force-tracking error {err:.3g} kip is {100 * err / peak:.0f}% of the peak command"
-        )
-    return out
 
 
 def _check_outputs(out: Path, force: bool) -> None:

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import SystemConfig
 from ..data import Trace
 from ..design.capacity import MAX_END_FORCE  # kip, the end-force limit of ``eft check``
 from .core import SimulationResult
@@ -339,3 +340,44 @@ def rehearse(
         )
     summaries = [summarize(cfg, r, command, expected=expected) for r in results]
     return Rehearsal(tuple(labels), tuple(results), tuple(summaries))
+
+
+def rehearsal_warnings(cfg: SystemConfig, summary: dict, *, linear_flow: bool) -> list[str]:
+    """What a lab must read before running a rehearsed command on the real system.
+
+    Parameters
+    ----------
+    cfg : SystemConfig
+        The system file (``actuator.stroke`` is used when given).
+    summary : dict
+        :meth:`SimulationSummary.to_dict` of the rehearsal.
+    linear_flow : bool
+        True when the plant and compensator used Q = K_v x_v (no flow table).
+
+    Returns
+    -------
+    list of str
+        One message per concern: linear flow model; peak spool above the 60 % of
+        Appendix 3; displacement beyond half the stroke; peak tracking error above 10 %
+        of the peak command.
+    """
+    out = []
+    if linear_flow:
+        out.append(
+            "no --flow: the plant and the compensator used the linear Q = K_v x_v (Eq. 3.45); "
+            "spool demand at large openings is understated - give the identified flow table"
+        )
+    spool = summary.get("peak_spool")
+    if spool is not None and spool > 0.6:
+        out.append(f"peak spool opening {spool:.2f} exceeds the 60% limit of Appendix 3")
+    stroke = cfg.optional("actuator.stroke")
+    for key in ("peak_displacement_simulated", "peak_displacement_expected"):
+        x = summary.get(key)
+        if stroke is not None and x is not None and x > stroke / 2:
+            out.append(f"{key.replace('_', ' ')} {x:.3g} in exceeds half the {stroke:g} in stroke")
+    err, peak = summary.get("peak_tracking_error"), summary.get("peak_command")
+    if err is not None and peak and err > 0.1 * peak:
+        out.append(
+            f"peak force-tracking error {err:.3g} kip is {100 * err / peak:.0f}% of the peak command"
+        )
+    return out
