@@ -114,7 +114,9 @@ def test_schema_every_key_has_a_unit():
     ],
 )
 def test_implausible_values_are_unit_mistakes(table, key, value):
-    with pytest.raises(ConfigError, match=rf"\[{table}\] {key} = {value:g} is beyond the plausible"):
+    with pytest.raises(
+        ConfigError, match=rf"\[{table}\] {key} = {value:g} is beyond the plausible"
+    ):
         from_dict({table: {key: value}})
 
 
