@@ -27,25 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import SystemConfig
+from ..config import STEP_REQUIREMENTS, SystemConfig
 from ..errors import ConvergenceError, OptionError
 
 _PURPOSE = "the maximum controller P gain (eft design gain)"
-_KEYS = (
-    "structure.mass",
-    "structure.damping",
-    "structure.stiffness",
-    "actuator.area",
-    "actuator.compressibility",
-    "actuator.leakage",
-    "servovalve.flow_gain",
-    "servovalve.pilot_flow_gain",
-    "servovalve.pilot_time_constant",
-    "servovalve.spool_area",
-    "servovalve.lvdt_gain",
-    "servovalve.max_stroke",
-    "controller.force_conversion",
-)
 
 
 @dataclass(frozen=True)
@@ -77,13 +62,16 @@ class LinearModel:
     @classmethod
     def from_config(cls, cfg: SystemConfig, leakage: float | None = None) -> LinearModel:
         """Read the model from a system file; ``leakage`` (in^3/s/ksi) overrides C_l."""
-        vals = [cfg.require(k, _PURPOSE) for k in _KEYS]
-        model = cls(*vals)
+        # The keys `eft config check` lists for this step; each field is named as its key.
+        vals = {
+            key.split(".")[1]: cfg.require(key, _PURPOSE)
+            for key in STEP_REQUIREMENTS["design gain"]
+        }
         if leakage is not None:
             if not (math.isfinite(leakage) and leakage >= 0):
                 raise OptionError(f"leakage must be non-negative, got {leakage!r} in^3/s/ksi")
-            model = cls(*vals[:5], float(leakage), *vals[6:])
-        return model
+            vals["leakage"] = float(leakage)
+        return cls(**vals)
 
     def with_d_gain(self, d_gain: float) -> LinearModel:
         """The same model with the PD controller G_p + G_d s (``d_gain`` = G_d, s)."""
