@@ -235,11 +235,11 @@ def show(
         ],
     )
     s = trace.samples
+    from ..commands import MAX_END_FORCE
+
     for name, v in (("starts", s[0]), ("ends", s[-1])):
-        if v != 0.0:
-            note(
-                f"warning: the command {name} at {v:.6g} kip, not zero: the actuator would see a step"
-            )
+        if abs(v) > MAX_END_FORCE:
+            warn(f"the command {name} at {v:.6g} kip, not zero: the actuator would see a step")
     if plot is not None:
         from ..plots.records import plot_command
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..commands import MAX_END_FORCE  # kip: a command's end samples (eftcli.commands)
 from ..config import SystemConfig
 from ..data import Trace
 from ..flowtable import FlowCurve
@@ -50,10 +51,6 @@ VELOCITY_FRACTION = 0.8
 MAX_SPOOL_OPENING = 0.6
 MAX_COMMAND_VOLTAGE = 10.0  # V
 MIN_DAMPING_RATIO = 0.02
-#: Largest |force| allowed at the first and last sample of a command, kip (1 lbf: a sixth of
-#: the cart's 6 lb friction, Section 4.4, and about one count of a 16-bit +-10 V converter
-#: at C_F = 0.25 V/kip).
-MAX_END_FORCE = 0.001
 
 
 @dataclass(frozen=True)

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..commands import MAX_END_FORCE  # kip, the end-force limit of ``eft check``
 from ..config import SystemConfig
 from ..data import Trace
-from ..design.capacity import MAX_END_FORCE  # kip, the end-force limit of ``eft check``
 from .core import SimulationResult
 
 #: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
@@ -107,7 +107,7 @@ class SimulationSummary:
         DSP samples beyond the flow table.
     command_start, command_end : float
         The command's first and last samples, kip: anything beyond
-        :data:`eftcli.design.capacity.MAX_END_FORCE` is a step (at the start the actuator must follow it at once;
+        :data:`eftcli.commands.MAX_END_FORCE` is a step (at the start the actuator must follow it at once;
         at the end it is left when the signal generator returns to 0 V).
     step_warning : str
         Describes such a step (empty when the command starts and ends at zero).
@@ -248,7 +248,7 @@ def command_steps(command: Trace) -> str:
     -------
     str
         Empty when ``|first|`` and ``|last|`` are at most
-        :data:`eftcli.design.capacity.MAX_END_FORCE` (kip);
+        :data:`eftcli.commands.MAX_END_FORCE` (kip);
         else one line naming the file and the offending value(s).
     """
     s = command.samples
