@@ -53,7 +53,7 @@ def main() -> None:
             f"eft make-command (40 s record, 8001 samples -> {n} points at 0.002 s): {t * 1000:7.1f} ms wall"
         )
         t0 = time.perf_counter()
-        from eftcli.commands import make_command
+        from eftcli.force_commands import make_command
         from eftcli.records import read_record
 
         r = read_record(rec)

@@ -37,7 +37,7 @@ _STARTUP = """
 import json, time
 t0 = time.perf_counter()
 from eftcli.config import load_system
-from eftcli.commands import make_sweep
+from eftcli.force_commands import make_sweep
 from eftcli.flowtable import FlowCurve
 from eftcli.simulate import simulate
 from eftcli.simulate import kernel  # imports numba
@@ -214,9 +214,9 @@ def main() -> None:
     print(_startup_line("cold compile (empty numba cache)", cold))
     print(_startup_line("cached (kernels loaded from the numba cache)", cached))
 
-    from eftcli.commands import make_sweep
     from eftcli.config import load_system
     from eftcli.flowtable import FlowCurve
+    from eftcli.force_commands import make_sweep
     from eftcli.simulate import simulate
 
     cfg = load_system(SYSTEM)

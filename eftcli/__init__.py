@@ -35,9 +35,9 @@ __all__ = [
 
 def __getattr__(name: str):  # lazy re-exports keep `import eftcli` light
     if name in ("make_command", "make_sweep", "read_command", "write_command"):
-        from . import commands
+        from . import force_commands
 
-        return getattr(commands, name)
+        return getattr(force_commands, name)
     if name == "read_record":
         from .records import read_record
 

@@ -7,8 +7,6 @@ through one of these named factors.
 
 G = 386.1  # in/s^2, standard gravity in the thesis's units (m = W / g)
 GPM = 231.0 / 60.0  # in^3/s per US gallon per minute (231 in^3 per gallon)
-PSI_PER_KSI = 1000.0  # psi per ksi
-LB_PER_KIP = 1000.0  # lb per kip
 IN_PER_M = 1.0 / 0.0254  # in per m (exact inch definition)
 IN_PER_CM = IN_PER_M / 100.0  # in per cm
 IN_PER_FT = 12.0  # in per ft

@@ -115,10 +115,6 @@ class Trace:
         """Root-mean-square of the samples, in ``units``."""
         return float(np.sqrt(np.mean(self.samples**2))) if self.npts else 0.0
 
-    def with_samples(self, samples: np.ndarray, step: str, **changes: object) -> Trace:
-        """Return a new trace with new samples and ``step`` recorded in its history."""
-        return replace(self, samples=samples, provenance=self.provenance.with_step(step), **changes)
-
 
 @dataclass(frozen=True)
 class Run:

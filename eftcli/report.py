@@ -26,8 +26,6 @@ from . import report_html as H
 from ._version import __version__
 from .report_findings import (
     COMPARE_TOLERANCE,
-    MAX_SPOOL,
-    MIN_DAMPING_RATIO,
     Finding,
     comparisons,
     find_table,
@@ -622,8 +620,6 @@ def build_report(
 
 __all__ = [
     "COMPARE_TOLERANCE",
-    "MAX_SPOOL",
-    "MIN_DAMPING_RATIO",
     "Finding",
     "Report",
     "SectionSummary",

@@ -20,12 +20,9 @@ from typing import Any
 import numpy as np
 
 from . import report_html as H
+from .limits import MAX_SPOOL_OPENING, MIN_DAMPING_RATIO
 from .store import Version
 
-#: Structural damping below which EFT is not recommended (Section 8.5.2, Appendix 3).
-MIN_DAMPING_RATIO = 0.02
-#: Spool opening above which a test is too demanding (Appendix 3), fraction.
-MAX_SPOOL = 0.60
 #: Relative difference between an identified value and the system file's value above which
 #: the report warns that the design steps (which read the system file) used another value.
 COMPARE_TOLERANCE = 0.10
@@ -146,13 +143,13 @@ def findings(versions: dict[str, Version], base: Path | None) -> list[Finding]:
         v = versions.get(step)
         key = "structure.damping_ratio" if step == "system" else "damping_ratio"
         z = num(v.result.get(key)) if v else None
-        if z is not None and z < MIN_DAMPING_RATIO:
+        if z is not None and z < MIN_DAMPING_RATIO.value:
             out.append(
                 Finding(
                     "warning",
                     step,
                     f"structural damping {100 * z:.2f}% of critical is below "
-                    f"{100 * MIN_DAMPING_RATIO:.0f}%: the test system may become unstable (Section 8.5.2)",
+                    f"{100 * MIN_DAMPING_RATIO.value:.0f}%: the test system may become unstable (Section 8.5.2)",
                 )
             )
     gain = versions.get("design/gain")
@@ -185,13 +182,13 @@ def findings(versions: dict[str, Version], base: Path | None) -> list[Finding]:
             if "spool" in low and last not in ("limit", "margin", "time", "passed"):
                 peaks.append((key, abs(x)))
         for key, x in peaks:
-            if x > MAX_SPOOL:
+            if x > MAX_SPOOL_OPENING.value:
                 out.append(
                     Finding(
                         "warning",
                         step,
                         f"{key}: spool opening {100 * x:.0f}% exceeds "
-                        f"{100 * MAX_SPOOL:.0f}% (Appendix 3)",
+                        f"{100 * MAX_SPOOL_OPENING.value:.0f}% (Appendix 3)",
                     )
                 )
     out.extend(_comparison_findings(versions))

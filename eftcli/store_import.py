@@ -92,8 +92,8 @@ def _import_text(
     path: Path, result: dict[str, Any], units: dict[str, str], tables: dict[str, dict[str, Any]]
 ) -> None:
     """A command file becomes a summary and a ``command`` table; other text, a text value."""
-    from .commands import read_command
     from .errors import EftError
+    from .force_commands import read_command
 
     try:
         trace = read_command(path)

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from eftcli.commands import make_sweep
 from eftcli.config import from_dict, load_system
 from eftcli.data import Trace
 from eftcli.design.capacity import check_capacity, required_spool
 from eftcli.errors import MissingKeyError
 from eftcli.flowtable import FlowCurve
+from eftcli.force_commands import make_sweep
 
 
 def sweep(amplitude):

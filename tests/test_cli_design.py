@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from eftcli.cli.main import app
-from eftcli.commands import make_sweep, write_command
 from eftcli.flowtable import FlowCurve
+from eftcli.force_commands import make_sweep, write_command
 
 runner = CliRunner()
 

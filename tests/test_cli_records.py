@@ -9,8 +9,8 @@ import pytest
 from typer.testing import CliRunner
 
 from eftcli.cli.main import app
-from eftcli.commands import read_command
 from eftcli.constants import G
+from eftcli.force_commands import read_command
 
 runner = CliRunner()
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_data" / "synthetic_record.at2"

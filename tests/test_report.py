@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from eftcli import store
 from eftcli.cli.main import app
-from eftcli.commands import make_sweep, write_command
+from eftcli.force_commands import make_sweep, write_command
 from eftcli.report import STEPS, Report, build_report
 from eftcli.report_findings import comparisons
 from eftcli.store_import import import_files

@@ -11,11 +11,11 @@ import pytest
 from typer.testing import CliRunner
 
 from eftcli.cli.main import app
-from eftcli.commands import make_sweep, write_command
 from eftcli.config import from_dict, load_system
 from eftcli.data import Trace
 from eftcli.errors import ConvergenceError, MissingKeyError, OptionError
 from eftcli.flowtable import FlowCurve
+from eftcli.force_commands import make_sweep, write_command
 from eftcli.simulate import SensorNoise, simulate, simulate_many
 from eftcli.simulate.model import PlantParams
 

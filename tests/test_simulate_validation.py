@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from eftcli.commands import make_sweep
 from eftcli.config import load_system
 from eftcli.data import Trace
 from eftcli.flowtable import FlowCurve
+from eftcli.force_commands import make_sweep
 from eftcli.simulate import simulate
 from eftcli.simulate.model import PlantParams, linear_state_space
 from eftcli.simulate.results import summarize

@@ -23,7 +23,7 @@ def camp(tmp_path: Path) -> Path:
 
 
 def test_import_files(camp: Path, tmp_path: Path) -> None:
-    from eftcli.commands import make_sweep, write_command
+    from eftcli.force_commands import make_sweep, write_command
 
     js = tmp_path / "gain.json"
     js.write_text(json.dumps({"max_p_gain": 0.71, "units": {"max_p_gain": "-"}}))

@@ -286,11 +286,11 @@ def check(
     force: bool = FORCE,
 ) -> None:
     """Match test and equipment capacity (Appendix 3); exit code 1 when a limit is exceeded."""
-    from ..commands import read_command
     from ..config import load_system
     from ..design.capacity import check_capacity
     from ..flowtable import read_flow_table
-    from .main import EXIT_LIMIT
+    from ..force_commands import read_command
+    from .exit_codes import EXIT_LIMIT
 
     check_outputs(force, out)
     check_store(store)
@@ -318,7 +318,7 @@ def check(
         rows,
         ("check", "value", "limit", "unit", "margin", "time (s)", "verdict"),
     )
-    from ..commands import mass_warnings
+    from ..force_commands import mass_warnings
 
     for message in mass_warnings(command, cfg.require("structure.mass", "eft check")):
         warn(message)

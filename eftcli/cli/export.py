@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from ..limits import OFFSET_AVERAGING_TIME, SIGNAL_RANGE
 from .common import CONFIG, FORCE, STORE, command_line, note, print_table
 
 
@@ -86,13 +87,15 @@ def compensator(
         help="Compensation level (fraction; 1 = full; above 1 over-compensates; at most 1.5).",
     ),
     offset_time: float = typer.Option(
-        10.0, "--offset-time", help="Initial offset averaging time (s); 10 s in Section 6.4."
+        OFFSET_AVERAGING_TIME.value,
+        "--offset-time",
+        help="Initial offset averaging time (s); 10 s in Section 6.4.",
     ),
     command_gain: float = typer.Option(
         1.0, "--command-gain", help="Factor on the command voltage (-); Appendix 6 used 1.02."
     ),
     spool_full_scale: float = typer.Option(
-        10.0, "--spool-full-scale", help="Spool signal at full opening (V)."
+        SIGNAL_RANGE.value, "--spool-full-scale", help="Spool signal at full opening (V)."
     ),
     delay: float | None = typer.Option(
         None, "--delay", help="Servovalve delay T_d to compensate (s); default [servovalve] delay."

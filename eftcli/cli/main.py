@@ -13,10 +13,7 @@ from typer.core import TyperGroup
 
 from .._version import __version__
 from ..errors import EftError
-
-#: Exit codes: 0 success, 1 a safety limit exceeded (eft check), 2 bad input.
-EXIT_LIMIT = 1
-EXIT_INPUT = 2
+from .exit_codes import EXIT_INPUT
 
 
 def _report_error(exc: BaseException) -> None:

@@ -84,11 +84,11 @@ def make_command(
     force: bool = FORCE,
 ) -> None:
     """Write the effective-force command P_eff = -m*a_g (kip, Eq. 1.2) of a ground-motion record."""
-    from ..commands import make_command as build
-    from ..commands import write_command
     from ..constants import G
     from ..errors import OptionError
     from ..fileio import check_output
+    from ..force_commands import make_command as build
+    from ..force_commands import write_command
     from ..records import read_record
 
     check_output(out, force)
@@ -182,9 +182,9 @@ def make_sweep(
     force: bool = FORCE,
 ) -> None:
     """Write the sinesweep command A sin(2 pi (f_max/T) t^2/2) (kip, Section 4.6)."""
-    from ..commands import make_sweep as build
-    from ..commands import write_command
     from ..fileio import check_output
+    from ..force_commands import make_sweep as build
+    from ..force_commands import write_command
 
     check_output(out, force)
     res = build(amplitude, f_max, duration, dt, taper)
@@ -215,8 +215,8 @@ def show(
     force: bool = FORCE,
 ) -> None:
     """Read a command file back: N, time step, duration, peak and RMS (kip)."""
-    from ..commands import read_command
     from ..fileio import check_output
+    from ..force_commands import read_command
 
     if plot is not None:
         check_output(plot, force)
@@ -235,10 +235,10 @@ def show(
         ],
     )
     s = trace.samples
-    from ..commands import MAX_END_FORCE
+    from ..limits import MAX_END_FORCE
 
     for name, v in (("starts", s[0]), ("ends", s[-1])):
-        if abs(v) > MAX_END_FORCE:
+        if abs(v) > MAX_END_FORCE.value:
             warn(f"the command {name} at {v:.6g} kip, not zero: the actuator would see a step")
     if plot is not None:
         from ..plots.records import plot_command

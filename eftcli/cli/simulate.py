@@ -148,11 +148,11 @@ def simulate(
     force: bool = FORCE,
 ) -> None:
     """Simulate a test on the Chapter 3 model: force tracking, spool demand and response vs expected."""
-    from ..commands import read_command
     from ..config import load_system
     from ..errors import InputFileError, OptionError
     from ..fileio import check_output
     from ..flowtable import read_flow_table
+    from ..force_commands import read_command
     from ..simulate import SensorNoise
     from ..simulate.results import SUMMARY_UNITS, rehearse
 
@@ -212,7 +212,7 @@ def simulate(
             },
             overwrite=force,
         )
-    from ..commands import mass_warnings
+    from ..force_commands import mass_warnings
 
     for message in mass_warnings(cmd, cfg.require("structure.mass", "eft simulate")):
         warn(message)

@@ -15,7 +15,7 @@ For an effective-force command F(t) (kip) and a system file:
 4. the command voltage C_F |F| against the +-10 V of the signal path;
 5. the structural damping ratio against the 2% minimum of Section 8.5.2;
 6. the force at the first and at the last sample of the command against
-   :data:`MAX_END_FORCE`: a command that does not start at zero is a step the actuator
+   :data:`eftcli.limits.MAX_END_FORCE`: a command that does not start at zero is a step the actuator
    must follow at once (the controller is switched to the command from rest), and one
    that does not end at zero leaves a step when the signal generator drops back to 0 V.
    A step excites the lightly damped servovalve mode (Section 5.1.2) and, in force
@@ -37,20 +37,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..commands import MAX_END_FORCE  # kip: a command's end samples (eftcli.commands)
 from ..config import SystemConfig
 from ..data import Trace
 from ..flowtable import FlowCurve
+from ..limits import MAX_END_FORCE, MAX_SPOOL_OPENING, MIN_DAMPING_RATIO, SIGNAL_RANGE
 from .compensation import capacities
 
 _PURPOSE = "the capacity check (eft check)"
-
-#: Limits of Appendix 3 and Section 8.5.2.
-FORCE_FRACTION = 0.5
-VELOCITY_FRACTION = 0.8
-MAX_SPOOL_OPENING = 0.6
-MAX_COMMAND_VOLTAGE = 10.0  # V
-MIN_DAMPING_RATIO = 0.02
 
 
 @dataclass(frozen=True)
@@ -245,7 +238,7 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         CheckItem(
             "required spool opening",
             float(abs(xv[k_x])),
-            MAX_SPOOL_OPENING,
+            MAX_SPOOL_OPENING.value,
             "-",
             "max",
             float(t[k_x]),
@@ -254,7 +247,7 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         CheckItem(
             "command voltage",
             abs(f_peak) * c_f,
-            MAX_COMMAND_VOLTAGE,
+            SIGNAL_RANGE.value,
             "V",
             "max",
             t_f,
@@ -263,7 +256,7 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         CheckItem(
             "structural damping ratio",
             zeta,
-            MIN_DAMPING_RATIO,
+            MIN_DAMPING_RATIO.value,
             "-",
             "min",
             None,
@@ -272,7 +265,7 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         CheckItem(
             "force at command start",
             float(abs(f[0])),
-            MAX_END_FORCE,
+            MAX_END_FORCE.value,
             "kip",
             "max",
             float(t[0]),
@@ -281,7 +274,7 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         CheckItem(
             "force at command end",
             float(abs(f[-1])),
-            MAX_END_FORCE,
+            MAX_END_FORCE.value,
             "kip",
             "max",
             float(t[-1]),
@@ -314,4 +307,4 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
     )
 
 
-__all__ = ["MAX_END_FORCE", "CapacityCheck", "CheckItem", "check_capacity", "required_spool"]
+__all__ = ["CapacityCheck", "CheckItem", "check_capacity", "required_spool"]

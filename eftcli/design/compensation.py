@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 from ..config import SystemConfig
 from ..constants import GPM
 from ..errors import ConfigError, OptionError
+from ..limits import FORCE_FRACTION, MAX_SPOOL_OPENING, VELOCITY_FRACTION
 
 _PURPOSE = "the compensation design (eft design compensation)"
 
@@ -172,7 +173,7 @@ class Capacities:
     flow_capacity_gpm: float
     max_force: float
     max_velocity: float
-    max_spool_opening: float = 0.6
+    max_spool_opening: float = MAX_SPOOL_OPENING.value
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dictionary (kip, in^3/s, gpm, in/s)."""
@@ -195,8 +196,8 @@ def capacities(cfg: SystemConfig, purpose: str = "the capacity check") -> Capaci
         actuator_capacity_source=src,
         flow_capacity=q_cap,
         flow_capacity_gpm=q_cap / GPM,
-        max_force=0.5 * cap,
-        max_velocity=0.8 * q_cap / a,
+        max_force=FORCE_FRACTION.value * cap,
+        max_velocity=VELOCITY_FRACTION.value * q_cap / a,
     )
 
 

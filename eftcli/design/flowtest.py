@@ -32,10 +32,9 @@ from dataclasses import dataclass
 
 from ..config import SystemConfig
 from ..errors import OptionError
+from ..limits import SIGNAL_RANGE
 
 _PURPOSE = "the flow-test plan (eft design flow-test)"
-#: Signal range of the displacement command, V.
-MAX_COMMAND_VOLTAGE = 10.0
 
 
 def error_ratio(area: float, loop_gain: float, frequency_hz: float) -> float:
@@ -212,7 +211,7 @@ def flow_test_plan(
     for x in openings:
         amp = x / (ratio * c_d * p_gain * k_s)
         volts = c_d * amp
-        fits = volts <= MAX_COMMAND_VOLTAGE * (1 + 1e-9) and (
+        fits = volts <= SIGNAL_RANGE.value * (1 + 1e-9) and (
             stroke is None or amp <= 0.5 * stroke * (1 + 1e-9)
         )
         rows.append(

@@ -25,6 +25,7 @@ from .._version import __version__
 from ..config import SystemConfig
 from ..errors import InputFileError, OptionError
 from ..flowtable import FlowCurve
+from ..limits import OFFSET_AVERAGING_TIME, SIGNAL_RANGE
 from ._common import c_array, c_number, substitute, template, utc_now, validate_table
 
 _PURPOSE = "the C compensator (eft export compensator)"
@@ -93,9 +94,9 @@ def compensator_values(
     mode: str = "nonlinear",
     beyond: str = "clamp",
     level: float = 1.0,
-    offset_time: float = 10.0,
+    offset_time: float = OFFSET_AVERAGING_TIME.value,
     command_gain: float = 1.0,
-    spool_full_scale: float = 10.0,
+    spool_full_scale: float = SIGNAL_RANGE.value,
     delay: float | None = None,
     date: str | None = None,
 ) -> dict[str, object]:
@@ -172,9 +173,9 @@ def export_compensator(
     mode: str = "nonlinear",
     beyond: str = "clamp",
     level: float = 1.0,
-    offset_time: float = 10.0,
+    offset_time: float = OFFSET_AVERAGING_TIME.value,
     command_gain: float = 1.0,
-    spool_full_scale: float = 10.0,
+    spool_full_scale: float = SIGNAL_RANGE.value,
     delay: float | None = None,
     overwrite: bool = False,
     date: str | None = None,

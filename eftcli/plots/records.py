@@ -13,7 +13,7 @@ def plot_command(
     trace: Trace, path: str | os.PathLike[str], title: str = "", overwrite: bool = False
 ) -> Path:
     """Write a two-panel PNG: the command (kip) against time and its Fourier amplitude up to 20 Hz."""
-    from ..commands import fourier_amplitude
+    from ..force_commands import fourier_amplitude
 
     fig, (ax1, ax2) = new_figure(2, 1, figsize=(8.0, 6.0))
     ax1.plot(trace.times(), trace.samples, lw=0.8)

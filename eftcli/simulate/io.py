@@ -94,20 +94,3 @@ def write_csv(
     ]
     lines += [",".join(f"{v:.9g}" for v in row) for row in data]
     return write_text(path, "\n".join(lines) + "\n", overwrite)
-
-
-def read_hdf5_channels(
-    path: str | os.PathLike[str], group: str = "/"
-) -> dict[str, tuple[np.ndarray, str]]:
-    """Read back the channels of a result file: ``{name: (samples, units)}``."""
-    import h5py
-
-    from ..fileio import check_input
-
-    with h5py.File(check_input(path), "r") as fh:
-        g = fh[group]
-        return {
-            k: (np.asarray(g[k][()]), str(g[k].attrs.get("units", "")))
-            for k in g
-            if isinstance(g[k], h5py.Dataset)
-        }

@@ -34,6 +34,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..limits import SIGNAL_RANGE
+
 # parameter indices (must match eftcli.simulate.model.PARAM_NAMES)
 _M, _C, _K, _FC, _SPRING, _K2, _XB = 0, 1, 2, 3, 4, 5, 6
 _A, _KA, _CL, _QC, _PS = 7, 8, 9, 10, 11
@@ -55,7 +57,7 @@ _VALVE, _TAU, _KVP, _AV, _K3, _XVMAX, _KS, _GP, _GD, _CONV, _CONTROL, _LOAD = (
 # DSP parameter indices (must match eftcli.simulate.dsp.DspParams.packed)
 _D_MODE, _D_LEVEL, _D_AREA, _D_GP, _D_KS, _D_PS, _D_KV, _D_CCUR, _D_CIN, _D_COUT = range(10)
 
-VLIM = 10.0  # V, limit check of Fig. 3.3
+VLIM = SIGNAL_RANGE.value  # V, limit check of Fig. 3.3 (a float global numba freezes)
 
 #: numba options of the functions called from Python, and of the helpers called only from
 #: compiled code (no Python wrappers: less to compile).

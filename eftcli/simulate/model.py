@@ -32,8 +32,6 @@ CONTROL_MODES = ("force", "displacement", "valve", "free")
 LOADS = ("structure", "air", "blocked")
 SPRINGS = ("linear", "precompressed", "hysteretic")
 
-#: +/-10 V limit of the controller's electrical signals (Fig. 3.3), V.
-VOLTAGE_LIMIT = 10.0
 
 # Index of each parameter in the packed array handed to the compiled kernel.
 PARAM_NAMES = (

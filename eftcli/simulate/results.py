@@ -9,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..commands import MAX_END_FORCE  # kip, the end-force limit of ``eft check``
 from ..config import SystemConfig
 from ..data import Trace
+from ..limits import MAX_END_FORCE
 from .core import SimulationResult
 
 #: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
@@ -107,7 +107,7 @@ class SimulationSummary:
         DSP samples beyond the flow table.
     command_start, command_end : float
         The command's first and last samples, kip: anything beyond
-        :data:`eftcli.commands.MAX_END_FORCE` is a step (at the start the actuator must follow it at once;
+        :data:`eftcli.limits.MAX_END_FORCE` is a step (at the start the actuator must follow it at once;
         at the end it is left when the signal generator returns to 0 V).
     step_warning : str
         Describes such a step (empty when the command starts and ends at zero).
@@ -248,20 +248,20 @@ def command_steps(command: Trace) -> str:
     -------
     str
         Empty when ``|first|`` and ``|last|`` are at most
-        :data:`eftcli.commands.MAX_END_FORCE` (kip);
+        :data:`eftcli.limits.MAX_END_FORCE` (kip);
         else one line naming the file and the offending value(s).
     """
     s = command.samples
     parts = [
         f"{where} at {v:.6g} kip"
         for where, v in (("starts", float(s[0])), ("ends", float(s[-1])))
-        if abs(v) > MAX_END_FORCE
+        if abs(v) > MAX_END_FORCE.value
     ]
     if not parts:
         return ""
     return (
         f"{command.provenance.source}: the command {' and '.join(parts)}, not at zero "
-        f"(limit {MAX_END_FORCE:g} kip): a force step (from rest at the start, back to 0 V "
+        f"(limit {MAX_END_FORCE.value:g} kip): a force step (from rest at the start, back to 0 V "
         "when the signal generator stops at the end) that excites the servovalve mode and "
         "slams the structure"
     )

@@ -9,7 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from eftcli.commands import (
+from eftcli.constants import G
+from eftcli.data import Trace
+from eftcli.errors import FormatError, LimitExceededError, OptionError, OutputExistsError
+from eftcli.force_commands import (
     cosine_taper,
     format_command,
     make_command,
@@ -18,9 +21,6 @@ from eftcli.commands import (
     resample,
     write_command,
 )
-from eftcli.constants import G
-from eftcli.data import Trace
-from eftcli.errors import FormatError, LimitExceededError, OptionError, OutputExistsError
 
 GOLDEN = Path(__file__).parent / "golden"
 
@@ -251,7 +251,7 @@ def test_pga_is_reached_even_when_the_taper_covers_the_peak():
 
 
 def test_mass_warnings_compare_the_note_with_the_system_mass(tmp_path):
-    from eftcli.commands import mass_warnings
+    from eftcli.force_commands import mass_warnings
 
     res = make_command(_record([0.0, 0.1, 0.0]), mass=0.0777, dt=0.02)
     path = write_command(tmp_path / "c.txt", res.trace, res.note())

@@ -33,12 +33,6 @@ from .fileio import read_text, sha256_file, write_text
 
 #: Lines 4-10 of a command file are blank; values start on this line (1-based).
 FIRST_VALUE_LINE = 11
-#: Largest |force| allowed at the first and last sample of a command, kip (1 lbf: a sixth of
-#: the cart's 6 lb friction, Section 4.4, and about one count of a 16-bit +-10 V converter
-#: at C_F = 0.25 V/kip).  Beyond it the first sample is a step the actuator must follow at
-#: once, or the last leaves one when the signal generator returns to 0 V.  Used by
-#: ``eft show``, ``eft check`` and ``eft simulate``.
-MAX_END_FORCE = 0.001
 
 
 # -- reading and writing ---------------------------------------------------------------------
@@ -505,7 +499,6 @@ def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
 
 
 __all__ = [
-    "MAX_END_FORCE",
     "CommandResult",
     "SweepResult",
     "format_command",
