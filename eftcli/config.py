@@ -31,6 +31,7 @@ from typing import Any
 from .constants import G
 from .errors import ConfigError, MissingKeyError
 from .fileio import check_input, sha256_file
+from .results import Result, quantity
 
 
 @dataclass(frozen=True)
@@ -289,6 +290,73 @@ class SystemConfig:
         except MissingKeyError:
             return False
 
+    def record(self) -> SystemRecord:
+        """The file's values as the campaign records them (step ``system``)."""
+        rows = self.summary()
+        fn = (
+            self.natural_frequency_hz()
+            if self.has("structure.stiffness") and self.has("structure.mass")
+            else None
+        )
+        return SystemRecord(
+            values={key: value for key, value, _, _ in rows},
+            derived=tuple(key for key, _, _, how in rows if how != "given"),
+            spring=self.spring,
+            natural_frequency_hz=fn,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class SystemRecord(Result):
+    """The system file as the campaign records it: every given, defaulted and derived value.
+
+    Recorded under its dotted key (``"structure.mass"``) with the unit of :data:`SCHEMA`,
+    then ``spring``, ``natural_frequency_hz`` and ``derived_keys`` (the keys not written in
+    the file).
+
+    Attributes
+    ----------
+    values : dict
+        ``{"table.key": value}`` in the units of :data:`SCHEMA`.
+    derived : tuple of str
+        The keys of ``values`` that are derived or defaulted, not given.
+    """
+
+    values: dict[str, float] = quantity("", "", "every value by dotted key (units of SCHEMA)")
+    derived: tuple[str, ...] = quantity("", "", "keys derived or defaulted, not given")
+    spring: str = quantity("", "Section 4.4, Chapter 8", "spring model of the structure")
+    natural_frequency_hz: float | None = quantity(
+        "Hz", "Eq. 3.38", "undamped natural frequency sqrt(k/m) / (2 pi)"
+    )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The values by dotted key, then the spring model, f_n and the derived keys."""
+        return {
+            **self.values,
+            "spring": self.spring,
+            "natural_frequency_hz": self.natural_frequency_hz,
+            "derived_keys": [*self.derived, "spring", "natural_frequency_hz"],
+        }
+
+    def record_units(self) -> dict[str, str]:
+        units = {}
+        for dotted in self.values:
+            table, key = dotted.split(".")
+            units[dotted] = SCHEMA[table][key].unit
+        return {**units, "natural_frequency_hz": "Hz"}
+
+    @classmethod
+    def from_dict(cls, data: Any, tables: Any = None) -> SystemRecord:
+        values = {k: float(v) for k, v in data.items() if "." in k and isinstance(v, int | float)}
+        derived = tuple(k for k in data.get("derived_keys", ()) if k in values)
+        fn = data.get("natural_frequency_hz")
+        return cls(
+            values=values,
+            derived=derived,
+            spring=str(data.get("spring", "")),
+            natural_frequency_hz=None if fn is None else float(fn),
+        )
+
 
 # -- derived quantities ------------------------------------------------------------------
 def _mass(cfg: SystemConfig, purpose: str) -> float | None:
@@ -374,6 +442,45 @@ _ALTERNATIVES = {
     "servovalve.gain": "or [servovalve] lvdt_gain and max_stroke (K_s = 1/(K_3 x_vmax))",
     "servovalve.delay": "or [servovalve] spool_area, lvdt_gain and pilot_flow_gain (Eq. 4.6)",
 }
+
+
+def structural_mass(
+    cfg: SystemConfig | None = None,
+    *,
+    weight: float | None = None,
+    mass: float | None = None,
+    purpose: str = "this step",
+) -> float:
+    """The structural mass m, kip*s^2/in, from what a command was given.
+
+    A weight W (kip) gives m = W / g (g = 386.1 in/s^2, Eq. 3.38); a mass is taken as it
+    is; otherwise the system file's ``[structure] mass`` (or weight).  A weight or mass
+    given beside the system file takes precedence over it.
+
+    Raises
+    ------
+    OptionError
+        Both a weight and a mass, a non-positive value, or nothing to take the mass from.
+    MissingKeyError
+        The system file has neither mass nor weight.
+    """
+    from .errors import OptionError
+
+    if weight is not None and mass is not None:
+        raise OptionError("give --weight (kip) or --mass (kip*s^2/in), not both")
+    for option, value, unit in (("--weight", weight, "kip"), ("--mass", mass, "kip*s^2/in")):
+        if value is not None and not (value > 0 and math.isfinite(value)):
+            raise OptionError(f"{option} must be positive ({unit}), got {value:g}")
+    if weight is not None:
+        return weight / G  # m = W/g
+    if mass is not None:
+        return float(mass)
+    if cfg is None:
+        raise OptionError(
+            "give the structural weight --weight (kip), the mass --mass (kip*s^2/in) or a "
+            "--config with [structure] mass or weight"
+        )
+    return cfg.require("structure.mass", purpose)
 
 
 def consistency(cfg: SystemConfig) -> list[str]:
@@ -554,7 +661,9 @@ __all__ = [
     "STEP_REQUIREMENTS",
     "KeySpec",
     "SystemConfig",
+    "SystemRecord",
     "from_dict",
     "load_system",
     "readiness",
+    "structural_mass",
 ]

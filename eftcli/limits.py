@@ -66,6 +66,15 @@ MAX_END_FORCE = Limit(
     "eftcli (Section 6.1.2 plays the file sample by sample)",
     "a command starts and ends at zero force",
 )
+#: How far the identified initial flow gain may lie from the specified K_v (Eq. 4.7) before
+#: the flow table is suspect: beyond it the runs' units are likely wrong (time in ms,
+#: displacement in mm, spool in % or V), not the valve.
+FLOW_GAIN_TOLERANCE = Limit(
+    0.3,
+    "-",
+    "eftcli (Eq. 4.7: K_v from the valve specification)",
+    "identified initial flow gain within 30% of the specified K_v (ratio 0.7 to 1.3)",
+)
 #: Time the DSP averages its inputs to find their offsets before it outputs anything
 #: (``ii > 10/DT`` in Appendix 6; Section 6.4).
 OFFSET_AVERAGING_TIME = Limit(
@@ -73,6 +82,7 @@ OFFSET_AVERAGING_TIME = Limit(
 )
 
 __all__ = [
+    "FLOW_GAIN_TOLERANCE",
     "FORCE_FRACTION",
     "MAX_END_FORCE",
     "MAX_SPOOL_OPENING",

@@ -203,17 +203,9 @@ def import_files(
             result.update(attrs)
             all_units.update({f"{_table_name(p)}.{k}": v for k, v in u.items()})
         elif ext == ".toml":
-            cfg = load_system(p)
-            derived = []
-            for key, value, unit, how in cfg.summary():
-                result[key] = value
-                all_units[key] = unit
-                if how != "given":
-                    derived.append(key)
-            result["spring"] = cfg.spring
-            result["natural_frequency_hz"] = cfg.natural_frequency_hz()
-            all_units["natural_frequency_hz"] = "Hz"
-            result["derived_keys"] = [*derived, "spring", "natural_frequency_hz"]
+            rec = load_system(p).record().to_record()
+            result.update(rec.result)
+            all_units.update(rec.units)
         elif ext in _TEXT_SUFFIXES:
             _import_text(p, result, all_units, tables)
     if values:

@@ -1,7 +1,10 @@
-"""Acceleration units accepted by the ground-motion readers.
+"""Units: the acceleration units accepted by the ground-motion readers, and the display
+units a summary may show a value in.
 
 Readers convert samples to in/s^2 (the project's unit) on reading; the factor
-multiplies a value in the named unit to give in/s^2.
+multiplies a value in the named unit to give in/s^2.  :func:`convert` turns a value of a
+result (in the unit its field declares, :mod:`eftcli.results`) into a display unit
+(``s`` -> ``ms``, a fraction -> ``%``).
 """
 
 from __future__ import annotations
@@ -62,6 +65,31 @@ def acceleration_factor(unit: str) -> float:
         raise OptionError(
             f"unknown acceleration unit {unit!r}; supported: {', '.join(ACCELERATION_UNITS)}"
         ) from None
+
+
+#: Factor turning a value in the first unit into the second (display units of summaries).
+_DISPLAY: dict[tuple[str, str], float] = {
+    ("s", "ms"): 1e3,
+    ("ms", "s"): 1e-3,
+    ("-", "%"): 100.0,
+    ("fraction", "%"): 100.0,
+}
+
+
+def convert(value: float, unit: str, to: str) -> float:
+    """``value`` (in ``unit``) expressed in ``to``: s <-> ms, a fraction or ``-`` -> %.
+
+    Raises
+    ------
+    OptionError
+        For a pair of units this table does not convert.
+    """
+    if unit == to:
+        return value
+    try:
+        return value * _DISPLAY[(unit, to)]
+    except KeyError:
+        raise OptionError(f"cannot convert {unit!r} to {to!r}") from None
 
 
 def unit_from_header(text: str) -> str | None:

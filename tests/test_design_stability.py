@@ -144,7 +144,7 @@ def test_thesis_listing_reproduced_and_its_last_step_is_mis_scaled():
 def test_poles_report_the_servovalve_mode():
     r = max_p_gain(cfg(), p_gain=0.71)
     assert r.stable
-    hf = [p for p in r.poles if p.imag > 0 and p.frequency_hz > 40]
+    hf = [p for p in r.pole_list() if p.imag > 0 and p.frequency_hz > 40]
     assert len(hf) == 1 and 55 < hf[0].frequency_hz < 65
     assert 0 < hf[0].damping_ratio < 0.01  # lightly damped (Section 5.1.2)
     assert len(r.routh_first_column) == 6 and all(v > 0 for v in r.routh_first_column)

@@ -131,10 +131,10 @@ def test_recovers_the_thesis_curve_from_analytic_runs_with_noise():
     assert err.size >= 14
     assert err.max() < 0.015
     assert abs(r.flow[10]) < 0.015 * 100  # at the origin: within 1.5 % of the 0.1 flow
-    assert r.initial_gain == pytest.approx(truth.initial_gain(), rel=0.015)
-    assert r.to_dict()["initial_flow_gain_ratio"] == pytest.approx(r.initial_gain / 1003.0)
+    assert r.initial_flow_gain == pytest.approx(truth.initial_gain(), rel=0.015)
+    assert r.to_dict()["initial_flow_gain_ratio"] == pytest.approx(r.initial_flow_gain / 1003.0)
     # The smallest run covers only the points near the origin.
-    assert np.isfinite(r.runs[-1].flow).sum() == 3
+    assert np.isfinite(r.run_points[-1].flow).sum() == 3
 
 
 @pytest.mark.skipif(synth is None, reason="eftcli.simulate.synth not available")
@@ -261,13 +261,13 @@ def test_null_flow_is_pinned_to_zero_and_reported():
     runs = [analytic_run(truth, p, noise=0.002, seed=10 + i) for i, p in enumerate(peaks)]
     names = [f"{p:g}" for p in peaks]
     r = identify_flow(runs, names, area=AREA)
-    at_zero = np.array([run.flow[10] for run in r.runs])
+    at_zero = np.array([run.flow[10] for run in r.run_points])
     assert np.all(np.isfinite(at_zero)) and np.any(at_zero != 0.0)
     assert r.flow[10] == 0.0
     assert r.curve.spool_for(0.0) == 0.0  # the inverse is not biased at zero flow
     assert r.null_flow == pytest.approx(at_zero.mean())
     assert r.null_flow_error == pytest.approx(at_zero.std(ddof=1) / 2.0)
-    assert r.null_spool_offset == pytest.approx(r.null_flow / r.initial_gain)
+    assert r.null_spool_offset == pytest.approx(r.null_flow / r.initial_flow_gain)
     d = r.to_dict()
     assert d["null_flow_kept"] is False and d["null_flow"] == pytest.approx(r.null_flow)
     assert "Q(0) = 0" in r.method

@@ -10,7 +10,7 @@ import pytest
 
 from eftcli.data import Run
 from eftcli.errors import ConvergenceError, OptionError
-from eftcli.identify.valve import identify_valve, second_order
+from eftcli.identify.valve import fit_second_order, identify_valve, second_order
 
 SYSTEM = Path(__file__).resolve().parents[1] / "pipelines" / "sdof-cart" / "system.toml"
 
@@ -91,15 +91,39 @@ def test_recovers_simulator_sweep_with_noise():
     assert abs(r.delay_ms - t["delay"] * 1e3) < 0.3
 
 
+def test_second_order_model_matches_its_closed_form():
+    # Eq. (2.30): |H(f_n)| = K / (2 zeta) and the phase is -90 degrees at f_n.
+    at_fn = second_order(np.array([58.0]), 1.0, 58.0, 0.8)[0]
+    assert abs(at_fn) == pytest.approx(1 / 1.6)
+    assert np.angle(at_fn) == pytest.approx(-math.pi / 2)
+
+
 def test_fit_is_exact_on_the_model_itself():
     f = np.linspace(0.5, 40, 50)
     h = second_order(f, 0.1, 58.0, 0.8)
-    # magnitude 1/(2 zeta) at f_n (Eq. 2.30), phase -90 degrees there
-    assert abs(second_order(np.array([58.0]), 1.0, 58.0, 0.8)[0]) == pytest.approx(1 / 1.6)
-    assert np.angle(second_order(np.array([58.0]), 1.0, 58.0, 0.8)[0]) == pytest.approx(
-        -math.pi / 2
-    )
-    assert np.all(np.abs(h) <= 0.1 + 1e-12)
+    gain, fn, zeta, rms = fit_second_order(f, h, (0.08, 40.0, 0.5))
+    assert gain == pytest.approx(0.1, rel=1e-6)
+    assert fn == pytest.approx(58.0, rel=1e-6)
+    assert zeta == pytest.approx(0.8, rel=1e-6)
+    assert rms < 1e-8
+    # a biased response (one point 10% off) is fitted, but no longer exactly
+    h[10] *= 1.1
+    assert fit_second_order(f, h, (0.08, 40.0, 0.5))[3] > 1e-3
+
+
+def test_result_round_trips_through_the_campaign_store(tmp_path):
+    from eftcli.store import read_version, record_result
+
+    r = identify_valve(sweep_run(duration=10.0, noise=0.01, seed=2))
+    store = tmp_path / "campaign.h5"
+    record_result(store, "identify/valve", **r.to_record().kwargs())
+    v = read_version(store, "identify/valve")
+    assert v.units["delay_ms"] == "ms" and v.units["frequency_response.frequency"] == "Hz"
+    back = type(r).from_version(v)
+    assert back.to_dict() == r.to_dict()
+    fr, fb = r.frequency_response, back.frequency_response
+    assert np.allclose(fb.response, fr.response, rtol=1e-9, atol=1e-15)
+    assert np.array_equal(fb.used, fr.used)
 
 
 def test_bad_options_and_data():

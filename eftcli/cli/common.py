@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import contextvars
 import shlex
 import sys
 from collections.abc import Iterable, Sequence
@@ -82,8 +83,17 @@ def warn(message: str) -> None:
     console().print(f"[bold red]warning: {escape(message)}[/]")
 
 
+#: The arguments of a command run in-process (by ``eft run``), which ``sys.argv`` does not hold.
+INVOKED_ARGS: contextvars.ContextVar[tuple[str, ...] | None] = contextvars.ContextVar(
+    "eft_invoked_args", default=None
+)
+
+
 def command_line() -> str:
     """The command line that invoked ``eft`` (for provenance)."""
+    args = INVOKED_ARGS.get()
+    if args is not None:
+        return shlex.join(["eft", *args])
     return shlex.join(["eft", *sys.argv[1:]]) if sys.argv else "eft"
 
 
@@ -109,23 +119,39 @@ def write_result(out: Path | None, result: dict[str, Any], force: bool) -> None:
 def record_step(
     store: Path | None,
     step: str,
-    result: dict[str, Any],
-    units: dict[str, str],
-    inputs: Iterable[Path | str | None],
+    result: Any,
+    units: dict[str, str] | None = None,
+    inputs: Iterable[Path | str | None] = (),
     tables: dict[str, Any] | None = None,
+    *,
+    outputs: Iterable[Path | str] = (),
+    status: str = "ok",
 ) -> None:
-    """Record a result in the campaign file given by ``--store`` (nothing when it is ``None``)."""
+    """Record a result in the campaign file given by ``--store`` (nothing when it is ``None``).
+
+    ``result`` is a :class:`eftcli.results.Result` (its values, units and tables are
+    recorded: :meth:`~eftcli.results.Result.to_record`) or a plain dict with its ``units``
+    and ``tables``.
+    """
     if store is None:
         return
+    from ..results import Result
     from ..store import record_result
 
+    if isinstance(result, Result):
+        rec = result.to_record()
+        values, units, tables = rec.result, {**rec.units, **(units or {})}, rec.tables
+    else:
+        values, units = result, units or {}
     where = record_result(
         store,
         step,
-        result,
+        values,
         units=units,
         inputs=[str(p) for p in inputs if p is not None],
         command_line=command_line(),
         tables=tables,
+        outputs=[str(p) for p in outputs],
+        status=status,
     )
     note(f"recorded in {store}:{where}")

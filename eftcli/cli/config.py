@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from .common import note, print_table, warn
+from .common import STORE, note, print_table, record_step, warn
 
 
 def register(app: typer.Typer) -> None:
@@ -18,6 +18,7 @@ def register(app: typer.Typer) -> None:
 
 def check(
     file: Path = typer.Argument(..., help="System file (TOML; kip, in, s, ksi, in^3/s)."),
+    store: Path | None = STORE,
 ) -> None:
     """Validate a system file; print each value with its unit and the derived quantities."""
     from ..config import SCHEMA, consistency, load_system, readiness
@@ -45,3 +46,4 @@ def check(
     for message in consistency(cfg):
         warn(message)
     note(f"sha256 {cfg.sha256}")
+    record_step(store, "system", cfg.record(), inputs=[file])

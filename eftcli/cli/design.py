@@ -48,7 +48,7 @@ def gain(
     system file's D gain is reported beside it for information.
     """
     from ..config import load_system
-    from ..design.stability import GAIN_UNITS, design_gain, parse_range, sign_changes
+    from ..design.stability import design_gain, parse_range, sign_changes
 
     check_outputs(force, out, plot)
     check_store(store)
@@ -88,20 +88,12 @@ def gain(
         f"Routh first column: {sign_changes(r.routh_first_column)} sign changes = "
         "number of poles in the right half-plane"
     )
-    seen = set()
-    pole_rows = []
-    for p in r.poles:
-        key = (round(p.real, 6), round(abs(p.imag), 6))
-        if key in seen:
-            continue
-        seen.add(key)
-        pole_rows.append((p.real, abs(p.imag), p.frequency_hz, p.damping_ratio))
+    pole_rows = [(p.real, p.imag, p.frequency_hz, p.damping_ratio) for p in r.distinct_poles()]
     print_table(
         f"Poles at G_p = {r.p_gain:.5g} (conjugate pairs once)",
         pole_rows,
         ("real (rad/s)", "+-imag (rad/s)", "frequency (Hz)", "damping ratio"),
     )
-    tables = None
     if design.curve is not None:
         c = design.curve
         print_table(
@@ -109,15 +101,13 @@ def gain(
             list(zip(c.leakage.tolist(), c.max_p_gain.tolist(), strict=True)),
             ("C_l (in^3/s/ksi)", "max P gain (-)"),
         )
-        tables = {"leakage_curve": {"leakage": c.leakage, "max_p_gain": c.max_p_gain}}
-    result = design.to_dict()
-    write_result(out, result, force)
+    write_result(out, design.to_dict(), force)
     if plot is not None:
         from ..plots.design import plot_gain
 
         plot_gain(design, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "design/gain", result, GAIN_UNITS, [config], tables)
+    record_step(store, "design/gain", design, inputs=[config])
 
 
 def flow_test(
@@ -201,22 +191,8 @@ def flow_test(
             + ", ".join(f"{x:g}" for x in beyond)
             + " need a command beyond +-10 V or the half stroke: not reachable with this plan"
         )
-    result = plan.to_dict()
-    write_result(out, result, force)
-    record_step(
-        store,
-        "design/flow-test",
-        result,
-        {
-            "frequency_initial": "Hz",
-            "frequency_secant": "Hz",
-            "flow_gain": "in^3/s",
-            "secant_gain": "in^3/s",
-            "displacement_conversion": "V/in",
-            "area": "in^2",
-        },
-        [config],
-    )
+    write_result(out, plan.to_dict(), force)
+    record_step(store, "design/flow-test", plan, inputs=[config])
 
 
 def compensation(
@@ -230,7 +206,7 @@ def compensation(
 ) -> None:
     """Constants the DSP needs: K_c (Eq. 6.2), T_ld (Eq. 5.6), lead coefficients (Eq. 6.4), RF (Eq. 5.4)."""
     from ..config import load_system
-    from ..design.compensation import COMPENSATION_UNITS, design_compensation
+    from ..design.compensation import design_compensation
 
     check_outputs(force, out)
     check_store(store)
@@ -239,22 +215,22 @@ def compensation(
     c_cur, c_in, c_out = d.lead_coefficients
     rows = [
         ("compensation gain K_c (Eq. 6.2)", d.compensation_gain, "-"),
-        ("servovalve delay T_d", d.delay * 1e3, "ms"),
-        ("controller lead G_d/G_p", d.controller_lead * 1e3, "ms"),
-        ("lead time T_ld (Eq. 5.6)", d.lead_time * 1e3, "ms"),
+        ("servovalve delay T_d", d.value_in("delay", "ms"), "ms"),
+        ("controller lead G_d/G_p", d.value_in("controller_lead", "ms"), "ms"),
+        ("lead time T_ld (Eq. 5.6)", d.value_in("lead_time", "ms"), "ms"),
         ("alpha", d.alpha, "-"),
-        ("sample period T", d.sample_period * 1e3, "ms"),
+        ("sample period T", d.value_in("sample_period", "ms"), "ms"),
         ("c_cur (Eq. 6.4)", c_cur, "-"),
         ("c_in", c_in, "-"),
         ("c_out", c_out, "-"),
-        ("tracking error RF (Eq. 5.4)", d.tracking_error * 100, "%"),
+        ("tracking error RF (Eq. 5.4)", d.value_in("tracking_error", "%"), "%"),
         ("initial flow gain K_v (Eq. 4.7)", d.flow_gain, "in^3/s"),
     ]
     if d.valve_model is not None:
         rows += [
-            ("Eq. 4.6 delay A_v/(K_3 K_vp)", d.valve_model.delay * 1e3, "ms"),
+            ("Eq. 4.6 delay A_v/(K_3 K_vp)", d.valve_model.value_in("delay", "ms"), "ms"),
             ("Eq. 4.6 natural frequency", d.valve_model.natural_frequency_hz, "Hz"),
-            ("Eq. 4.6 damping ratio", d.valve_model.damping_ratio * 100, "%"),
+            ("Eq. 4.6 damping ratio", d.valve_model.value_in("damping_ratio", "%"), "%"),
         ]
     if d.capacities is not None:
         c = d.capacities
@@ -266,9 +242,8 @@ def compensation(
             ("limit: peak velocity (80% flow / A)", c.max_velocity, "in/s"),
         ]
     print_table("Compensation constants (Sections 5.4.1, 6.3)", rows)
-    result = d.to_dict()
-    write_result(out, result, force)
-    record_step(store, "design/compensation", result, COMPENSATION_UNITS, [config])
+    write_result(out, d.to_dict(), force)
+    record_step(store, "design/compensation", d, inputs=[config])
 
 
 def check(

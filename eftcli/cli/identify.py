@@ -99,7 +99,7 @@ def valve(
     force: bool = FORCE,
 ) -> None:
     """Servovalve dynamics from a sinesweep: H1 response, Eq. (A3.4) fit, delay (Eq. 4.6)."""
-    from ..identify.valve import FIT_ERROR_WARNING, UNITS, identify_valve
+    from ..identify.valve import FIT_ERROR_WARNING, identify_valve
 
     check_outputs(force, out, plot)
     cfg = None
@@ -124,7 +124,11 @@ def valve(
         ("delay 2 zeta/omega (Eq. 4.6)", r.delay_ms, "ms"),
         ("delay, phase regression", r.delay_regression_ms, "ms"),
         ("fit RMS relative error", r.fit_rms_error, "-"),
-        ("points fitted", r.points_fitted, f"<= {r.f_max:g} Hz, coherence >= {r.coherence_min:g}"),
+        (
+            "points fitted",
+            r.points_fitted,
+            f"<= {r.f_max_hz:g} Hz, coherence >= {r.coherence_min:g}",
+        ),
     ]
     print_table(f"Servovalve dynamics from {file} ({run.npts} samples at {run.rate:g} Hz)", rows)
     print_table(
@@ -145,7 +149,7 @@ def valve(
     if cfg is not None:
         spec = [
             ("valve gain", cfg.optional("servovalve.gain"), r.gain, "1/V"),
-            ("delay", cfg.optional("servovalve.delay"), r.delay_ms / 1e3, "s"),
+            ("delay", cfg.optional("servovalve.delay"), r.value_in("delay_ms", "s"), "s"),
         ]
         print_table(
             f"Against {config}",
@@ -158,23 +162,7 @@ def valve(
 
         plot_valve(r, plot, force)
         note(f"wrote {plot}")
-    fr = r.frequency_response
-    record_step(
-        store,
-        "identify/valve",
-        result,
-        UNITS,
-        [file, config],
-        {
-            "frequency_response": {
-                "frequency": fr.frequency,
-                "magnitude": fr.magnitude(),
-                "phase_deg": fr.phase_deg(),
-                "coherence": fr.coherence,
-                "fitted": fr.used.astype(bool),
-            }
-        },
-    )
+    record_step(store, "identify/valve", r, inputs=[file, config])
 
 
 def flow(
@@ -240,7 +228,7 @@ def flow(
 ) -> None:
     """No-load flow curve from runs at several amplitudes (Section 4.2.5, Table A3.1)."""
     from ..errors import OptionError
-    from ..identify.flow import UNITS, identify_flow, write_flow_table
+    from ..identify.flow import identify_flow, write_flow_table
 
     check_outputs(force, out, json_out, plot)
     cfg = None
@@ -284,7 +272,7 @@ def flow(
     )
     rows = []
     for i, s in enumerate(r.spool):
-        nruns = sum(math.isfinite(run.flow[i]) for run in r.runs)
+        nruns = sum(math.isfinite(run.flow[i]) for run in r.run_points)
         spread = float(r.spread[i])
         rows.append(
             (
@@ -302,8 +290,8 @@ def flow(
         ("spool (-)", "flow (in^3/s)", "extrapolated", "runs", "samples", "spread (in^3/s)"),
     )
     summary = [
-        ("initial flow gain (slope at 0)", r.initial_gain, "in^3/s"),
-        ("largest run-to-run spread", r.max_spread_percent(), "% of flow"),
+        ("initial flow gain (slope at 0)", r.initial_flow_gain, "in^3/s"),
+        ("largest run-to-run spread", r.max_spread_percent, "% of flow"),
     ]
     if r.null_flow is not None:
         err = "" if r.null_flow_error is None else f" +- {r.null_flow_error:.2g} (std. error)"
@@ -318,16 +306,16 @@ def flow(
     if spec is not None:
         summary += [
             ("specified K_v", spec, "in^3/s"),
-            ("identified / specified", r.initial_gain / spec, "-"),
+            ("identified / specified", r.initial_flow_gain_ratio, "-"),
         ]
     print_table("Summary", summary)
-    if spec is not None and not 0.7 <= r.initial_gain / spec <= 1.3:
+    if r.gain_plausible is False:
         warn(
-            f"the identified initial flow gain is {r.initial_gain / spec:.3g} x the specified K_v: "
+            f"the identified initial flow gain is {r.initial_flow_gain_ratio:.3g} x the specified K_v: "
             "check the units of the runs (time in s, displacement in in, spool as a fraction; "
             "see --scale) before using this flow table"
         )
-    for run in r.runs:
+    for run in r.run_points:
         note(
             f"{run.name}: spool {float(run.spool_samples.min()):+.3f} to "
             f"{float(run.spool_samples.max()):+.3f}, covers "
@@ -342,7 +330,7 @@ def flow(
 
         plot_flow(r, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/flow", result, UNITS, [*runs, config], {"flow_curve": r.table()})
+    record_step(store, "identify/flow", r, inputs=[*runs, config])
 
 
 def stiffness(
@@ -368,7 +356,7 @@ def stiffness(
     force: bool = FORCE,
 ) -> None:
     """Least-squares stiffness from a static loading test (Fig. 4.10)."""
-    from ..identify.structure import STIFFNESS_UNITS, identify_stiffness
+    from ..identify.structure import identify_stiffness
     from ..runs import parse_scale, read_table
 
     check_outputs(force, out, plot)
@@ -396,7 +384,7 @@ def stiffness(
 
         plot_stiffness(r, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/stiffness", result, STIFFNESS_UNITS, [file])
+    record_step(store, "identify/stiffness", r, inputs=[file])
 
 
 def damping(
@@ -468,10 +456,10 @@ def damping(
     The spring is linear unless --config or --precompression / --yield-displacement say
     otherwise; a record that goes beyond a precompression or yield needs that model.
     """
-    from ..constants import G
+    from ..config import structural_mass
     from ..errors import OptionError
     from ..identify.springs import read_stiffness_result, spring_model
-    from ..identify.structure import DAMPING_UNITS, RESIDUAL_NOISE_WARNING, identify_damping
+    from ..identify.structure import RESIDUAL_NOISE_WARNING, identify_damping
 
     check_outputs(force, out, plot)
     cfg = None
@@ -479,25 +467,10 @@ def damping(
         from ..config import load_system
 
         cfg = load_system(config)
-    if weight is None:
-        if cfg is None:
-            raise OptionError(
-                "--weight: give the structural weight (kip) or a --config with [structure] weight"
-            )
-        mass = cfg.require("structure.mass", "the damping identification")
-    else:
-        if not weight > 0:
-            raise OptionError(f"--weight {weight!r}: must be positive (kip)")
-        mass = weight / G
-    if stiffness_from is not None:
-        static = read_stiffness_result(stiffness_from)
-        stiffness = static["stiffness"] if stiffness is None else stiffness
-        if precompression is None and yield_displacement is None:
-            precompression = static["precompression"]
-            if stiffness_2 is None:
-                stiffness_2 = static["stiffness_2"]
+    mass = structural_mass(cfg, weight=weight, purpose="the damping identification")
     spring = spring_model(
         cfg,
+        static=None if stiffness_from is None else read_stiffness_result(stiffness_from),
         stiffness=stiffness,
         stiffness_2=stiffness_2,
         precompression=precompression,
@@ -526,7 +499,7 @@ def damping(
         lo, hi = ci.get(key, [None, None])
         return "" if lo is None or hi is None else f"{lo:.4g} .. {hi:.4g}"
 
-    unit = "in" if response == "displacement" else "in/s"
+    unit = r.response_unit
     print_table(
         f"Free-vibration fit ({r.spring} spring, {response}) from {file}, first {r.fit_duration:.3g} s",
         [
@@ -574,8 +547,7 @@ def damping(
 
         plot_damping(r, plot, force)
         note(f"wrote {plot}")
-    units = {**DAMPING_UNITS, "rms_error": unit, "noise_rms": unit}
-    record_step(store, "identify/damping", result, units, [file, config, stiffness_from])
+    record_step(store, "identify/damping", r, inputs=[file, config, stiffness_from])
 
 
 def register(app: typer.Typer) -> None:

@@ -84,7 +84,7 @@ def make_command(
     force: bool = FORCE,
 ) -> None:
     """Write the effective-force command P_eff = -m*a_g (kip, Eq. 1.2) of a ground-motion record."""
-    from ..constants import G
+    from ..config import load_system, structural_mass
     from ..errors import OptionError
     from ..fileio import check_output
     from ..force_commands import make_command as build
@@ -101,16 +101,12 @@ def make_command(
     ]
     if len(given) != 1:
         raise OptionError("give exactly one of --weight (kip), --mass (kip*s^2/in) or --config")
-    if weight is not None:
-        if not weight > 0:
-            raise OptionError(f"--weight must be positive (kip), got {weight:g}")
-        m = weight / G
-    elif mass is not None:
-        m = mass
-    else:
-        from ..config import load_system
-
-        m = load_system(config).require("structure.mass", "make-command")  # type: ignore[arg-type]
+    m = structural_mass(
+        None if config is None else load_system(config),
+        weight=weight,
+        mass=mass,
+        purpose="make-command",
+    )
     rec = read_record(
         record,
         format=fmt.value if fmt else None,

@@ -14,12 +14,13 @@ Units: s, in^2, in^3/s, ksi, kip, V.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from ..config import SystemConfig
 from ..constants import GPM
 from ..errors import ConfigError, OptionError
 from ..limits import FORCE_FRACTION, MAX_SPOOL_OPENING, VELOCITY_FRACTION
+from ..results import Result, quantity
 
 _PURPOSE = "the compensation design (eft design compensation)"
 
@@ -139,8 +140,8 @@ def tracking_error(cfg: SystemConfig) -> float:
     return 1.0 - g / (c_l + g)
 
 
-@dataclass(frozen=True)
-class Capacities:
+@dataclass(frozen=True, kw_only=True)
+class Capacities(Result):
     """Equipment capacities of Appendix 3 ("Match Test and Equipment Capacity").
 
     ``hydraulics.supply_pressure`` is the effective pressure drop across the valve, already
@@ -148,36 +149,26 @@ class Capacities:
     Q_rated sqrt(0.9 P_gauge / P_rated) is Q_rated sqrt(P_s / P_rated) here (147 gpm,
     564 in^3/s for the thesis system) and its "90% of the supply pressure times the piston
     area" is P_s A.
-
-    Attributes
-    ----------
-    actuator_capacity : float
-        Load capacity, kip (``actuator.capacity`` or P_s A).
-    actuator_capacity_source : str
-        ``"system file"`` or ``"P_s A"``.
-    flow_capacity : float
-        Servovalve flow capacity, in^3/s.
-    flow_capacity_gpm : float
-        The same in gpm.
-    max_force : float
-        50% of the actuator capacity, kip: the limit on the peak effective force.
-    max_velocity : float
-        80% of the flow capacity over the piston area, in/s: the limit on the peak velocity.
-    max_spool_opening : float
-        0.6: the limit on the spool opening when peak force and velocity coincide.
     """
 
-    actuator_capacity: float
-    actuator_capacity_source: str
-    flow_capacity: float
-    flow_capacity_gpm: float
-    max_force: float
-    max_velocity: float
-    max_spool_opening: float = MAX_SPOOL_OPENING.value
-
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary (kip, in^3/s, gpm, in/s)."""
-        return asdict(self)
+    actuator_capacity: float = quantity(
+        "kip", "Appendix 3", "load capacity (actuator.capacity or P_s A)"
+    )
+    actuator_capacity_source: str = quantity("", "", "system file or P_s A")
+    flow_capacity: float = quantity("in^3/s", "Appendix 3", "servovalve flow capacity")
+    flow_capacity_gpm: float = quantity("gpm", "Appendix 3", "the same in gpm")
+    max_force: float = quantity(
+        "kip", FORCE_FRACTION.source, "limit on the peak effective force (50% of the capacity)"
+    )
+    max_velocity: float = quantity(
+        "in/s", VELOCITY_FRACTION.source, "limit on the peak velocity (80% flow / A)"
+    )
+    max_spool_opening: float = quantity(
+        "fraction",
+        MAX_SPOOL_OPENING.source,
+        "limit on the spool opening when peak force and velocity coincide",
+        default=MAX_SPOOL_OPENING.value,
+    )
 
 
 def capacities(cfg: SystemConfig, purpose: str = "the capacity check") -> Capacities:
@@ -201,27 +192,15 @@ def capacities(cfg: SystemConfig, purpose: str = "the capacity check") -> Capaci
     )
 
 
-@dataclass(frozen=True)
-class ValveModel:
-    """Second-order servovalve seen as a delay, Eq. (4.6): T_d = 2 zeta/omega_n = A_v/(K_3 K_vp).
+@dataclass(frozen=True, kw_only=True)
+class ValveModel(Result):
+    """Second-order servovalve seen as a delay, Eq. (4.6): T_d = 2 zeta/omega_n = A_v/(K_3 K_vp)."""
 
-    Attributes
-    ----------
-    delay : float
-        T_d, s.
-    natural_frequency_hz : float
-        f_n = sqrt(K_3 K_vp / (tau A_v)) / (2 pi), Hz.
-    damping_ratio : float
-        zeta = T_d omega_n / 2, -.
-    """
-
-    delay: float
-    natural_frequency_hz: float
-    damping_ratio: float
-
-    def to_dict(self) -> dict[str, float]:
-        """JSON-ready dictionary (s, Hz, -)."""
-        return asdict(self)
+    delay: float = quantity("s", "Eq. 4.6", "T_d = A_v / (K_3 K_vp)")
+    natural_frequency_hz: float = quantity(
+        "Hz", "Eq. 4.6", "f_n = sqrt(K_3 K_vp / (tau A_v)) / (2 pi)"
+    )
+    damping_ratio: float = quantity("-", "Eq. 4.6", "zeta = T_d omega_n / 2")
 
 
 def valve_model(cfg: SystemConfig) -> ValveModel:
@@ -237,90 +216,58 @@ def valve_model(cfg: SystemConfig) -> ValveModel:
             f"{cfg.source}: [servovalve] pilot_time_constant must be positive for Eq. 4.6"
         )
     w_n = math.sqrt(k_3 * k_vp / (tau * a_v))
-    return ValveModel(t_d, w_n / (2 * math.pi), 0.5 * t_d * w_n)
+    return ValveModel(
+        delay=t_d, natural_frequency_hz=w_n / (2 * math.pi), damping_ratio=0.5 * t_d * w_n
+    )
 
 
-@dataclass(frozen=True)
-class CompensationDesign:
+#: Names of the lead coefficients of Eq. (6.4), as recorded.
+LEAD_COEFFICIENTS = ("c_cur", "c_in", "c_out")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompensationDesign(Result):
     """The constants the DSP needs (``eft design compensation``).
 
-    Attributes
-    ----------
-    compensation_gain : float
-        K_c = A / (S_v K_v K_s G_p), Eq. (6.2), -.
-    delay : float
-        Servovalve response delay T_d compensated, s.
-    alpha : float
-        Lead constant alpha, -.
-    controller_lead : float
-        G_d / G_p, s (Section 5.4.1).
-    lead_time : float
-        T_ld = (T_d - G_d/G_p)/(1 - alpha), s (Eq. 5.6).
-    sample_period : float
-        DSP sample period T, s.
-    lead_coefficients : tuple of float
-        (c_cur, c_in, c_out) of Eq. (6.4), -.
-    tracking_error : float
-        RF of Eq. (5.4), fraction.
-    flow_gain : float
-        Initial no-load flow gain K_v, in^3/s (Eq. 4.7).
-    valve_gain : float
-        K_s, 1/V.
-    p_gain : float
-        G_p, -.
-    valve_model : ValveModel or None
-        Eq. (4.6) from the pilot-stage keys; ``None`` when the system file lacks them.
-    capacities : Capacities or None
-        Appendix 3 capacities; ``None`` when the system file lacks the rated flow or pressures.
+    ``valve_model`` is ``None`` when the system file lacks the pilot-stage keys of Eq. (4.6),
+    ``capacities`` when it lacks the rated flow or pressures.  ``lead_coefficients`` is the
+    tuple (c_cur, c_in, c_out), recorded as ``{"c_cur": ..., "c_in": ..., "c_out": ...}``.
     """
 
-    compensation_gain: float
-    delay: float
-    alpha: float
-    controller_lead: float
-    lead_time: float
-    sample_period: float
-    lead_coefficients: tuple[float, float, float]
-    tracking_error: float
-    flow_gain: float
-    valve_gain: float
-    p_gain: float
-    valve_model: ValveModel | None
-    capacities: Capacities | None
+    compensation_gain: float = quantity("-", "Eq. 6.2", "K_c = A / (S_v K_v K_s G_p)")
+    delay: float = quantity("s", "Eq. 4.6", "servovalve response delay T_d compensated")
+    alpha: float = quantity("-", "Eq. 5.6", "lead constant alpha")
+    controller_lead: float = quantity("s", "Section 5.4.1", "G_d / G_p")
+    lead_time: float = quantity("s", "Eq. 5.6", "T_ld = (T_d - G_d/G_p) / (1 - alpha)")
+    sample_period: float = quantity("s", "Section 6.3", "DSP sample period T")
+    lead_coefficients: tuple[float, float, float] = quantity(
+        "-", "Eq. 6.4", "(c_cur, c_in, c_out) of the discrete phase lead"
+    )
+    tracking_error: float = quantity("-", "Eq. 5.4", "low-frequency tracking error RF, fraction")
+    flow_gain: float = quantity("in^3/s", "Eq. 4.7", "initial no-load flow gain K_v")
+    valve_gain: float = quantity("1/V", "Eq. 3.47", "K_s")
+    p_gain: float = quantity("-", "Section 4.5", "controller P gain G_p")
+    valve_model: ValveModel | None = quantity("", "Eq. 4.6", "the servovalve as a delay")
+    capacities: Capacities | None = quantity("", "Appendix 3", "equipment capacities")
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary; units in :data:`COMPENSATION_UNITS`."""
-        c_cur, c_in, c_out = self.lead_coefficients
-        return {
-            "compensation_gain": self.compensation_gain,
-            "delay": self.delay,
-            "alpha": self.alpha,
-            "controller_lead": self.controller_lead,
-            "lead_time": self.lead_time,
-            "sample_period": self.sample_period,
-            "lead_coefficients": {"c_cur": c_cur, "c_in": c_in, "c_out": c_out},
-            "tracking_error": self.tracking_error,
-            "flow_gain": self.flow_gain,
-            "valve_gain": self.valve_gain,
-            "p_gain": self.p_gain,
-            "valve_model": None if self.valve_model is None else self.valve_model.to_dict(),
-            "capacities": None if self.capacities is None else self.capacities.to_dict(),
-        }
+        """JSON-ready dictionary; the lead coefficients by name."""
+        d = super().to_dict()
+        d["lead_coefficients"] = dict(zip(LEAD_COEFFICIENTS, self.lead_coefficients, strict=True))
+        return d
 
+    def record_units(self) -> dict[str, str]:
+        # The lead coefficients are recorded as one object of named numbers (no unit of its own).
+        units = super().record_units()
+        units.pop("lead_coefficients", None)
+        return units
 
-#: Units of the scalar keys of :meth:`CompensationDesign.to_dict`.
-COMPENSATION_UNITS = {
-    "compensation_gain": "-",
-    "delay": "s",
-    "alpha": "-",
-    "controller_lead": "s",
-    "lead_time": "s",
-    "sample_period": "s",
-    "tracking_error": "-",
-    "flow_gain": "in^3/s",
-    "valve_gain": "1/V",
-    "p_gain": "-",
-}
+    @classmethod
+    def _from_record(cls, values: dict[str, object]) -> dict[str, object]:
+        lead = values.get("lead_coefficients")
+        if isinstance(lead, dict):
+            values["lead_coefficients"] = tuple(float(lead[k]) for k in LEAD_COEFFICIENTS)
+        return values
 
 
 def design_compensation(cfg: SystemConfig, delay: float | None = None) -> CompensationDesign:
@@ -374,7 +321,7 @@ def design_compensation(cfg: SystemConfig, delay: float | None = None) -> Compen
 
 
 __all__ = [
-    "COMPENSATION_UNITS",
+    "LEAD_COEFFICIENTS",
     "Capacities",
     "CompensationDesign",
     "ValveModel",

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from ..config import SystemConfig
 from ..errors import OptionError
 from ..limits import SIGNAL_RANGE
+from ..results import Result, quantity
 
 _PURPOSE = "the flow-test plan (eft design flow-test)"
 
@@ -60,99 +61,39 @@ def frequency_for_ratio(area: float, loop_gain: float, ratio: float = 0.9) -> fl
     return ratio / math.sqrt(1 - ratio * ratio) * loop_gain / area / (2 * math.pi)
 
 
-@dataclass(frozen=True)
-class Opening:
+@dataclass(frozen=True, kw_only=True)
+class Opening(Result):
     """A test that reaches a target spool opening.
 
-    Attributes
-    ----------
-    spool_opening : float
-        Target opening, fraction.
-    amplitude : float
-        Displacement command amplitude X, in.
-    stroke_fraction : float or None
-        X over the half stroke (``actuator.stroke`` / 2), -; ``None`` without a stroke.
-    piston_amplitude : float
-        Amplitude of the piston motion, sqrt(1 - ratio^2) X (the linear model's
-        |1 - G_eu|), in.
-    command_voltage : float
-        Peak displacement command C_d X, V.
-    within_range : bool
-        True when the command fits the +-10 V signal range and (with a stroke) the half
-        stroke; a test that does not cannot be run as planned.
+    ``stroke_fraction`` is ``None`` without an actuator stroke in the system file;
+    ``within_range`` is False when the command exceeds the +-10 V signal range or (with a
+    stroke) the half stroke: such a test cannot be run as planned.
     """
 
-    spool_opening: float
-    amplitude: float
-    stroke_fraction: float | None
-    piston_amplitude: float
-    command_voltage: float
-    within_range: bool
+    spool_opening: float = quantity("fraction", "Appendix 3", "target spool opening")
+    amplitude: float = quantity("in", "Eq. A3.5", "displacement command amplitude X")
+    stroke_fraction: float | None = quantity("-", "", "X over the half stroke")
+    piston_amplitude: float = quantity(
+        "in", "Eq. A3.5", "piston amplitude sqrt(1 - ratio^2) X (the linear model's |1 - G_eu|)"
+    )
+    command_voltage: float = quantity("V", "Fig. 3.3", "peak displacement command C_d X")
+    within_range: bool = quantity("", "Fig. 3.3", "fits +-10 V and the half stroke")
 
 
-@dataclass(frozen=True)
-class FlowTestPlan:
-    """Frequencies and amplitudes of the flow identification tests (Appendix 3).
+@dataclass(frozen=True, kw_only=True)
+class FlowTestPlan(Result):
+    """Frequencies and amplitudes of the flow identification tests (Appendix 3)."""
 
-    Attributes
-    ----------
-    frequency_initial : float
-        Eq. (A3.6) frequency with the initial flow gain K_v, Hz.
-    frequency_secant : float
-        Eq. (A3.6) frequency with the secant gain, Hz.
-    flow_gain : float
-        K_v, in^3/s.
-    secant_gain : float
-        Secant flow gain Q / x_v through the given flow point, in^3/s.
-    p_gain : float
-        Controller P gain in displacement control during the test, -.
-    displacement_conversion : float
-        C_d, V/in.
-    valve_gain : float
-        K_s, 1/V.
-    area : float
-        A, in^2.
-    ratio : float
-        Error ratio |G_eu| at the design frequency (0.9), -.
-    openings : tuple of Opening
-        The command amplitudes reaching each target opening.
-    """
-
-    frequency_initial: float
-    frequency_secant: float
-    flow_gain: float
-    secant_gain: float
-    p_gain: float
-    displacement_conversion: float
-    valve_gain: float
-    area: float
-    ratio: float
-    openings: tuple[Opening, ...]
-
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary (Hz, in^3/s, V/in, 1/V, in^2, in)."""
-        return {
-            "frequency_initial": self.frequency_initial,
-            "frequency_secant": self.frequency_secant,
-            "flow_gain": self.flow_gain,
-            "secant_gain": self.secant_gain,
-            "p_gain": self.p_gain,
-            "displacement_conversion": self.displacement_conversion,
-            "valve_gain": self.valve_gain,
-            "area": self.area,
-            "ratio": self.ratio,
-            "openings": [
-                {
-                    "spool_opening": o.spool_opening,
-                    "amplitude": o.amplitude,
-                    "stroke_fraction": o.stroke_fraction,
-                    "piston_amplitude": o.piston_amplitude,
-                    "command_voltage": o.command_voltage,
-                    "within_range": o.within_range,
-                }
-                for o in self.openings
-            ],
-        }
+    frequency_initial: float = quantity("Hz", "Eq. A3.6", "test frequency with the initial K_v")
+    frequency_secant: float = quantity("Hz", "Eq. A3.6", "test frequency with the secant gain")
+    flow_gain: float = quantity("in^3/s", "Eq. 4.7", "initial flow gain K_v")
+    secant_gain: float = quantity("in^3/s", "Appendix 3", "secant flow gain Q / x_v")
+    p_gain: float = quantity("-", "Section 4.2.1", "controller P gain in displacement control")
+    displacement_conversion: float = quantity("V/in", "Table 4.1", "C_d")
+    valve_gain: float = quantity("1/V", "Eq. 3.47", "K_s")
+    area: float = quantity("in^2", "Section 4.3", "piston area A")
+    ratio: float = quantity("-", "Appendix 3", "error ratio |G_eu| at the design frequency")
+    openings: tuple[Opening, ...] = quantity("", "Appendix 3", "one test per target opening")
 
 
 def flow_test_plan(
@@ -224,7 +165,18 @@ def flow_test_plan(
                 within_range=fits,
             )
         )
-    return FlowTestPlan(f_init, f_sec, k_v, k_sec, p_gain, c_d, k_s, a, ratio, tuple(rows))
+    return FlowTestPlan(
+        frequency_initial=f_init,
+        frequency_secant=f_sec,
+        flow_gain=k_v,
+        secant_gain=k_sec,
+        p_gain=p_gain,
+        displacement_conversion=c_d,
+        valve_gain=k_s,
+        area=a,
+        ratio=ratio,
+        openings=tuple(rows),
+    )
 
 
 __all__ = ["FlowTestPlan", "Opening", "error_ratio", "flow_test_plan", "frequency_for_ratio"]

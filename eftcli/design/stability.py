@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..config import STEP_REQUIREMENTS, SystemConfig
 from ..errors import ConvergenceError, OptionError
+from ..results import Column, Result, quantity
 
 _PURPOSE = "the maximum controller P gain (eft design gain)"
 
@@ -218,86 +220,58 @@ def poles(model: LinearModel, p_gain: float) -> list[Pole]:
     return out
 
 
-@dataclass(frozen=True)
-class GainResult:
-    """Result of ``eft design gain``.
+@dataclass(frozen=True, kw_only=True)
+class GainResult(Result):
+    """Result of ``eft design gain`` at the P gain ``p_gain`` (``controller.p_gain``).
 
-    Attributes
-    ----------
-    max_p_gain : float
-        Largest stable controller P gain from the Routh criterion, -.
-    max_p_gain_roots : float
-        The same from the roots (largest real part crossing zero), -.
-    p_gain : float
-        The gain at which the array and poles are reported (``controller.p_gain``), -.
-    coefficients : tuple of float
-        a_5 ... a_0 of D(s) at ``p_gain`` (units of s^-i per term; kip, in, s).
-    routh_first_column : tuple of float
-        First column of the Routh array at ``p_gain``.
-    routh_array : tuple of tuple of float
-        The whole array at ``p_gain``.
-    poles : tuple of Pole
-        Roots of D(s) at ``p_gain``.
-    stable : bool
-        True when every pole at ``p_gain`` has a negative real part.
-    leakage : float
-        Proportional leakage C_l used, in^3/s/ksi.
-    crossing_frequency_hz : float
-        Frequency of the pole pair that crosses the imaginary axis at ``max_p_gain``, Hz.
-    d_gain : float
-        The system file's controller D gain G_d, s.  It is NOT part of the model behind
-        ``max_p_gain``, the Routh array or the poles (as in Appendix 3).
-    max_p_gain_with_d_gain : float
-        Maximum stable G_p with the PD controller G_p + G_d s (roots), for information, -.
+    The system file's D gain ``d_gain`` is NOT part of the model behind ``max_p_gain``, the
+    Routh array or the poles (as in Appendix 3; ``d_gain_in_model`` is always False); only
+    ``max_p_gain_with_d_gain`` includes it.  The poles are recorded as ``[real, imag]`` pairs
+    (rad/s) with their frequencies and damping ratios; :meth:`pole_list` gives them as
+    :class:`Pole` objects and :meth:`distinct_poles` each conjugate pair once.
     """
 
-    max_p_gain: float
-    max_p_gain_roots: float
-    p_gain: float
-    coefficients: tuple[float, ...]
-    routh_first_column: tuple[float, ...]
-    routh_array: tuple[tuple[float, ...], ...]
-    poles: tuple[Pole, ...]
-    stable: bool
-    leakage: float
-    crossing_frequency_hz: float
-    d_gain: float
-    max_p_gain_with_d_gain: float
+    max_p_gain: float = quantity("-", "Appendix 3, Eq. 4.9", "largest stable G_p (Routh)")
+    max_p_gain_roots: float = quantity("-", "Eq. 5.1", "the same from the roots")
+    p_gain: float = quantity("-", "Section 4.5", "gain of the Routh array and poles shown")
+    stable: bool = quantity("", "Eq. 5.1", "every pole at p_gain in the left half-plane")
+    leakage: float = quantity("in^3/s/ksi", "Eq. 3.37", "proportional leakage C_l used")
+    crossing_frequency_hz: float = quantity(
+        "Hz", "Eq. 5.1", "frequency of the pole pair crossing the axis at max_p_gain"
+    )
+    d_gain: float = quantity("s", "Section 4.5", "the system file's controller D gain G_d")
+    d_gain_in_model: bool = quantity(
+        "", "Appendix 3", "the D gain is part of the Routh model (never)", default=False, init=False
+    )
+    max_p_gain_with_d_gain: float = quantity(
+        "-", "Section 4.5", "largest stable G_p with G_p + G_d s (roots, for information)"
+    )
+    coefficients: tuple[float, ...] = quantity("", "Eq. 5.1", "a_5 ... a_0 of D(s) at p_gain")
+    routh_first_column: tuple[float, ...] = quantity("", "Appendix 3", "Routh first column")
+    routh_array: tuple[tuple[float, ...], ...] = quantity("", "Appendix 3", "the Routh array")
+    poles: tuple[tuple[float, float], ...] = quantity("rad/s", "Eq. 5.1", "roots [real, imag]")
+    pole_frequency_hz: tuple[float, ...] = quantity("Hz", "", "|s| / (2 pi) of each pole")
+    pole_damping_ratio: tuple[float, ...] = quantity("-", "", "-Re(s) / |s| of each pole")
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary with the keys of the issue (poles as [real, imag] pairs, rad/s)."""
-        return {
-            "max_p_gain": self.max_p_gain,
-            "max_p_gain_roots": self.max_p_gain_roots,
-            "p_gain": self.p_gain,
-            "stable": self.stable,
-            "leakage": self.leakage,
-            "crossing_frequency_hz": self.crossing_frequency_hz,
-            "d_gain": self.d_gain,
-            "d_gain_in_model": False,
-            "max_p_gain_with_d_gain": self.max_p_gain_with_d_gain,
-            "coefficients": list(self.coefficients),
-            "routh_first_column": list(self.routh_first_column),
-            "routh_array": [list(r) for r in self.routh_array],
-            "poles": [[p.real, p.imag] for p in self.poles],
-            "pole_frequency_hz": [p.frequency_hz for p in self.poles],
-            "pole_damping_ratio": [p.damping_ratio for p in self.poles],
-        }
+    def pole_list(self) -> tuple[Pole, ...]:
+        """The poles as :class:`Pole` objects, sorted by frequency."""
+        return tuple(
+            Pole(float(re), float(im), float(f), float(z))
+            for (re, im), f, z in zip(
+                self.poles, self.pole_frequency_hz, self.pole_damping_ratio, strict=True
+            )
+        )
 
-
-#: Units of the scalar keys of :meth:`GainResult.to_dict`.
-GAIN_UNITS = {
-    "max_p_gain": "-",
-    "max_p_gain_roots": "-",
-    "p_gain": "-",
-    "leakage": "in^3/s/ksi",
-    "crossing_frequency_hz": "Hz",
-    "d_gain": "s",
-    "max_p_gain_with_d_gain": "-",
-    "poles": "rad/s",
-    "pole_frequency_hz": "Hz",
-    "pole_damping_ratio": "-",
-}
+    def distinct_poles(self) -> tuple[Pole, ...]:
+        """The poles with each conjugate pair once (its member with ``imag >= 0``)."""
+        seen: set[tuple[float, float]] = set()
+        out = []
+        for p in self.pole_list():
+            key = (round(p.real, 6), round(abs(p.imag), 6))
+            if key not in seen:
+                seen.add(key)
+                out.append(Pole(p.real, abs(p.imag), p.frequency_hz, p.damping_ratio))
+        return tuple(out)
 
 
 def max_p_gain_routh(model: LinearModel, upper: float = 1e4) -> float:
@@ -393,7 +367,9 @@ def max_p_gain(
         coefficients=tuple(float(c) for c in coeffs),
         routh_first_column=tuple(float(c) for c in table[:, 0]),
         routh_array=tuple(tuple(float(v) for v in row) for row in table),
-        poles=tuple(pl),
+        poles=tuple((p.real, p.imag) for p in pl),
+        pole_frequency_hz=tuple(p.frequency_hz for p in pl),
+        pole_damping_ratio=tuple(p.damping_ratio for p in pl),
         stable=all(p.real < 0 for p in pl),
         leakage=model.leakage,
         crossing_frequency_hz=float(abs(crossing) / (2 * math.pi)),
@@ -402,24 +378,12 @@ def max_p_gain(
     )
 
 
-@dataclass(frozen=True)
-class LeakageCurve:
-    """Maximum stable P gain against proportional leakage (Fig. 7.2).
+@dataclass(frozen=True, kw_only=True)
+class LeakageCurve(Result):
+    """Maximum stable P gain against proportional leakage (Fig. 7.2)."""
 
-    Attributes
-    ----------
-    leakage : numpy.ndarray
-        C_l, in^3/s/ksi.
-    max_p_gain : numpy.ndarray
-        Maximum stable G_p at each leakage (Routh), -.
-    """
-
-    leakage: np.ndarray
-    max_p_gain: np.ndarray
-
-    def to_dict(self) -> dict[str, list[float]]:
-        """JSON-ready columns."""
-        return {"leakage": self.leakage.tolist(), "max_p_gain": self.max_p_gain.tolist()}
+    leakage: np.ndarray = quantity("in^3/s/ksi", "Fig. 7.2", "proportional leakage C_l")
+    max_p_gain: np.ndarray = quantity("-", "Fig. 7.2", "maximum stable G_p (Routh)")
 
 
 def leakage_curve(cfg: SystemConfig, leakage: np.ndarray) -> LeakageCurve:
@@ -430,22 +394,48 @@ def leakage_curve(cfg: SystemConfig, leakage: np.ndarray) -> LeakageCurve:
             "leakage values must be a non-empty list of non-negative numbers (in^3/s/ksi)"
         )
     gains = np.array([_checked_max_gain(LinearModel.from_config(cfg, float(c))) for c in cl])
-    return LeakageCurve(cl, gains)
+    return LeakageCurve(leakage=cl, max_p_gain=gains)
 
 
 @dataclass(frozen=True)
-class GainDesign:
-    """What ``eft design gain`` reports: the gain result and, when asked, the Fig. 7.2 curve."""
+class GainDesign(Result):
+    """What ``eft design gain`` reports: the gain result and, when asked, the Fig. 7.2 curve.
+
+    Recorded as the :class:`GainResult` values plus ``leakage_curve`` (and its table).
+    """
 
     result: GainResult
-    curve: LeakageCurve | None
+    curve: LeakageCurve | None = None
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary: :meth:`GainResult.to_dict` plus ``leakage_curve`` when computed."""
+        """:meth:`GainResult.to_dict` plus ``leakage_curve`` when computed."""
         d = self.result.to_dict()
         if self.curve is not None:
             d["leakage_curve"] = self.curve.to_dict()
         return d
+
+    def record_units(self) -> dict[str, str]:
+        return self.result.record_units()
+
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The Fig. 7.2 curve as the ``leakage_curve`` table (when computed)."""
+        if self.curve is None:
+            return {}
+        units = LeakageCurve.units()
+        return {
+            "leakage_curve": {
+                name: Column(getattr(self.curve, name), units[name])
+                for name in ("leakage", "max_p_gain")
+            }
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any, tables: Any = None) -> GainDesign:
+        curve = data.get("leakage_curve")
+        return cls(
+            GainResult.from_dict(data),
+            None if curve is None else LeakageCurve.from_dict(curve),
+        )
 
 
 def design_gain(
@@ -477,7 +467,6 @@ def parse_range(text: str, option: str = "--leakage-range") -> np.ndarray:
 
 
 __all__ = [
-    "GAIN_UNITS",
     "GainDesign",
     "GainResult",
     "LeakageCurve",

@@ -76,6 +76,8 @@ import numpy as np
 from ..data import Provenance, Run
 from ..errors import FormatError, OptionError
 from ..flowtable import CONTROL_POINTS, FlowCurve
+from ..limits import FLOW_GAIN_TOLERANCE
+from ..results import Column, Result, detail, quantity
 
 
 @dataclass(frozen=True)
@@ -106,119 +108,101 @@ class RunFlowPoints:
         return float(np.max(np.abs(self.spool_samples)))
 
 
-@dataclass(frozen=True)
-class FlowResult:
+@dataclass(frozen=True, kw_only=True)
+class FlowResult(Result):
     """The identified no-load flow curve in the layout of Table A3.1.
 
-    Attributes
-    ----------
-    spool : numpy.ndarray
-        Control points, fraction of full opening.
-    flow : numpy.ndarray
-        Mean flow over the runs, in^3/s (extrapolated points included).
-    extrapolated : numpy.ndarray of bool
-        True where no run covered the point.
-    samples : numpy.ndarray of int
-        Samples used at each point, all runs together.
-    runs : tuple of RunFlowPoints
-        Per-run values (NaN where a run has none).
-    spread : numpy.ndarray
-        Largest minus smallest run value at each point, in^3/s (NaN with fewer than 2 runs).
-    initial_gain : float
-        Slope of the curve at the origin, in^3/s per unit opening.
-    spec_flow_gain : float or None
-        Specified K_v (``servovalve.flow_gain``) when a system file was given, in^3/s.
-    method : str
-        How velocity and flow were obtained (filtering, pressure terms, window).
-    curve : FlowCurve
-        The curve as the compensation reads it.
-    null_flow : float or None
-        Measured flow at spool 0: mean of the runs' values there, in^3/s (``None`` when no
-        run covers the origin).
-    null_flow_error : float or None
-        Standard error of ``null_flow`` over the runs, in^3/s (``None`` with fewer than 2).
-    null_flow_kept : bool
-        True when the curve keeps ``null_flow`` at spool 0; False when it is pinned to 0
-        (the default, Eq. 3.14).
+    The measured null flow (``null_flow``, the mean of the runs' values at spool 0, and its
+    standard error ``null_flow_error``) is ``None`` when no run covers the origin (the error
+    also with fewer than 2 runs); ``null_flow_kept`` says whether the curve keeps it (else
+    ``Q(0) = 0``, Eq. 3.14).  The counts, the ratio to the specified K_v, the largest spread
+    and the spool offset are derived by :func:`identify_flow`.
     """
 
-    spool: np.ndarray
-    flow: np.ndarray
-    extrapolated: np.ndarray
-    samples: np.ndarray
-    runs: tuple[RunFlowPoints, ...]
-    spread: np.ndarray
-    initial_gain: float
-    spec_flow_gain: float | None
-    method: str
-    curve: FlowCurve = field(repr=False)
-    null_flow: float | None = None
-    null_flow_error: float | None = None
-    null_flow_kept: bool = False
+    runs: tuple[str, ...] = quantity("", "Table A3.1", "the runs (file stems), one column each")
+    covered_points: int = quantity("", "Table A3.1", "control points covered by a run")
+    extrapolated_points: int = quantity(
+        "", "Table A3.1", "control points no run covered (extended linearly)"
+    )
+    initial_flow_gain: float = quantity(
+        "in^3/s", "Eq. 3.24", "slope of the curve at the origin, per unit opening"
+    )
+    spec_flow_gain: float | None = quantity(
+        "in^3/s", "Eq. 4.7", "specified K_v (servovalve.flow_gain) when a system file was given"
+    )
+    initial_flow_gain_ratio: float | None = quantity(
+        "-", "Eq. 4.7", "identified over specified initial flow gain"
+    )
+    max_spread_percent: float = quantity(
+        "%", "Fig. 4.8", "largest run-to-run spread relative to the flow (origin excluded)"
+    )
+    method: str = quantity("", "Section 4.2.5", "how velocity and flow were obtained")
+    null_flow: float | None = quantity("in^3/s", "Eq. 3.14", "measured flow at spool 0")
+    null_flow_error: float | None = quantity(
+        "in^3/s", "", "standard error of null_flow over the runs"
+    )
+    null_spool_offset: float | None = quantity(
+        "fraction", "Eq. 3.14", "spool offset equivalent to the null flow"
+    )
+    null_flow_kept: bool = quantity("", "Eq. 3.14", "the curve keeps the measured null flow")
+    spool: np.ndarray = quantity("fraction", "Table A3.1", "control points")
+    flow: np.ndarray = quantity(
+        "in^3/s", "Table A3.1", "mean flow over the runs (extrapolated too)"
+    )
+    extrapolated: np.ndarray = quantity("", "Table A3.1", "True where no run covered the point")
+    samples: np.ndarray = detail("samples used at each point, all runs together")
+    spread: np.ndarray = detail("largest minus smallest run value at each point, in^3/s")
+    run_points: tuple[RunFlowPoints, ...] = detail("per-run values (NaN where a run has none)")
+    curve: FlowCurve = detail("the curve as the compensation reads it")
 
     @property
-    def null_spool_offset(self) -> float | None:
-        """Spool offset equivalent to the measured null flow, ``null_flow / K`` (fraction)."""
-        if self.null_flow is None:
+    def gain_plausible(self) -> bool | None:
+        """Whether the initial flow gain is within :data:`eftcli.limits.FLOW_GAIN_TOLERANCE`
+        of the specified K_v (``None`` without a specified K_v)."""
+        if self.initial_flow_gain_ratio is None:
             return None
-        return self.null_flow / self.initial_gain
+        return abs(self.initial_flow_gain_ratio - 1.0) <= FLOW_GAIN_TOLERANCE.value
 
-    def max_spread_percent(self) -> float:
-        """Largest run-to-run spread relative to the mean flow, % (origin excluded; 0 with one run)."""
-        ok = np.isfinite(self.spread) & (np.abs(self.spool) > 1e-9)
-        if not ok.any():
-            return 0.0
-        return float(np.max(self.spread[ok] / np.abs(self.flow[ok])) * 100.0)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (flows in^3/s)."""
-        ratio = None if self.spec_flow_gain is None else self.initial_gain / self.spec_flow_gain
-        return {
-            "runs": [r.name for r in self.runs],
-            "covered_points": int((~self.extrapolated).sum()),
-            "extrapolated_points": int(self.extrapolated.sum()),
-            "initial_flow_gain": self.initial_gain,
-            "spec_flow_gain": self.spec_flow_gain,
-            "initial_flow_gain_ratio": ratio,
-            "max_spread_percent": self.max_spread_percent(),
-            "method": self.method,
-            "null_flow": self.null_flow,
-            "null_flow_error": self.null_flow_error,
-            "null_spool_offset": self.null_spool_offset,
-            "null_flow_kept": self.null_flow_kept,
-            "spool": self.spool.tolist(),
-            "flow": self.flow.tolist(),
-            "extrapolated": self.extrapolated.tolist(),
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The ``flow_curve`` table of the campaign file (Table A3.1 with the spread)."""
+        cols: dict[str, Column] = {
+            "spool": Column(self.spool, "fraction"),
+            "flow": Column(self.flow, "in^3/s"),
+            "extrapolated": Column(np.asarray(self.extrapolated, dtype=bool)),
         }
+        if self.samples is not None:
+            cols["samples"] = Column(self.samples)
+        if self.spread is not None:
+            cols["spread"] = Column(self.spread, "in^3/s")
+        for r in self.run_points or ():
+            cols[r.name] = Column(r.flow)
+        return {"flow_curve": cols}
 
-    def table(self) -> dict[str, np.ndarray]:
-        """The Table A3.1 columns (for the campaign file): spool, flow, extrapolated (bool),
-        samples, spread (in^3/s), one per run."""
-        cols: dict[str, np.ndarray] = {
-            "spool": self.spool,
-            "flow": self.flow,
-            "extrapolated": np.asarray(self.extrapolated, dtype=bool),
-            "samples": self.samples,
-            "spread": self.spread,
-        }
-        for r in self.runs:
-            cols[r.name] = r.flow
-        return cols
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        t = tables.get("flow_curve")
+        if not t:
+            return {}
+        out = {k: np.asarray(t[k]) for k in ("samples", "spread") if k in t}
+        if "spool" in t and "flow" in t:
+            out["curve"] = FlowCurve(
+                np.asarray(t["spool"], float),
+                np.asarray(t["flow"], float),
+                np.asarray(t.get("extrapolated", np.zeros(len(t["spool"]), bool)), bool),
+                Provenance("campaign file", None, "identified flow curve"),
+            )
+        return out
 
 
-#: Units of the keys of :meth:`FlowResult.to_dict`.
-UNITS = {
-    "initial_flow_gain": "in^3/s",
-    "spec_flow_gain": "in^3/s",
-    "initial_flow_gain_ratio": "-",
-    "max_spread_percent": "%",
-    "null_flow": "in^3/s",
-    "null_flow_error": "in^3/s",
-    "null_spool_offset": "fraction",
-    "spool": "fraction",
-    "flow": "in^3/s",
-    "spread": "in^3/s",
-}
+def _max_spread_percent(spool: np.ndarray, flow: np.ndarray, spread: np.ndarray | None) -> float:
+    """Largest run-to-run spread relative to the mean flow, % (origin excluded; 0 with one run)."""
+    if spread is None:
+        return 0.0
+    spool, flow, spread = (np.asarray(a, dtype=float) for a in (spool, flow, spread))
+    ok = np.isfinite(spread) & (np.abs(spool) > 1e-9)
+    if not ok.any():
+        return 0.0
+    return float(np.max(spread[ok] / np.abs(flow[ok])) * 100.0)
 
 
 #: Largest spool reading accepted, fraction of full opening (the LVDT may read a little
@@ -537,20 +521,27 @@ def identify_flow(
     )
     prov = Provenance(", ".join(r.provenance.source for r in runs), None, method)
     curve = FlowCurve(spool_pts, flow, extrapolated, prov, allow_flat)
+    gain = float(curve.initial_gain())
     return FlowResult(
+        runs=tuple(names),
+        covered_points=int((~extrapolated).sum()),
+        extrapolated_points=int(extrapolated.sum()),
+        initial_flow_gain=gain,
+        spec_flow_gain=spec_flow_gain,
+        initial_flow_gain_ratio=None if spec_flow_gain is None else gain / spec_flow_gain,
+        max_spread_percent=_max_spread_percent(spool_pts, flow, spread),
+        method=method,
+        null_flow=null_flow,
+        null_flow_error=null_error,
+        null_spool_offset=None if null_flow is None else null_flow / gain,
+        null_flow_kept=keep_null_flow,
         spool=spool_pts,
         flow=flow,
         extrapolated=extrapolated,
         samples=samples,
-        runs=tuple(points),
         spread=spread,
-        initial_gain=float(curve.initial_gain()),
-        spec_flow_gain=spec_flow_gain,
-        method=method,
+        run_points=tuple(points),
         curve=curve,
-        null_flow=null_flow,
-        null_flow_error=null_error,
-        null_flow_kept=keep_null_flow,
     )
 
 
@@ -560,7 +551,7 @@ def _num(v: float) -> str:
 
 def flow_table_csv(result: FlowResult) -> str:
     """The Table A3.1 layout: ``spool,flow,extrapolated,samples,<run>...`` (empty = no value)."""
-    header = ["spool", "flow", "extrapolated", "samples", *(r.name for r in result.runs)]
+    header = ["spool", "flow", "extrapolated", "samples", *(r.name for r in result.run_points)]
     lines = [",".join(header)]
     for i, s in enumerate(result.spool):
         cells = [
@@ -568,7 +559,7 @@ def flow_table_csv(result: FlowResult) -> str:
             _num(result.flow[i]),
             "true" if result.extrapolated[i] else "false",
             str(int(result.samples[i])),
-            *(_num(r.flow[i]) for r in result.runs),
+            *(_num(r.flow[i]) for r in result.run_points),
         ]
         lines.append(",".join(cells))
     return "\n".join(lines) + "\n"
@@ -585,7 +576,6 @@ def write_flow_table(
 
 __all__ = [
     "SPOOL_LIMIT",
-    "UNITS",
     "FlowResult",
     "RunFlowPoints",
     "central_difference",

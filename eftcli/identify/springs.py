@@ -10,6 +10,7 @@ must be fitted with that model, or the damping and friction come out wrong.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 from ..errors import FormatError, OptionError
@@ -18,6 +19,7 @@ from ..errors import FormatError, OptionError
 def spring_model(
     cfg: Any = None,
     *,
+    static: Mapping[str, float | None] | None = None,
     stiffness: float | None = None,
     stiffness_2: float | None = None,
     precompression: float | None = None,
@@ -30,6 +32,13 @@ def spring_model(
     cfg : SystemConfig, optional
         System file; its ``[structure]`` stiffness, stiffness_2 and precompression
         (Section 4.4) or yield_displacement (Chapter 8) are the defaults.
+    static : mapping, optional
+        The spring identified from the static loading test (:func:`read_stiffness_result`:
+        ``stiffness``, ``stiffness_2``, ``precompression``), taking precedence over the
+        system file: its stiffness unless ``stiffness`` is given, and its second stiffness
+        and precompression unless a breakpoint (``precompression`` or
+        ``yield_displacement``) is given (a given ``stiffness_2`` beside its precompression
+        still takes precedence).
     stiffness : float, optional
         Initial stiffness k, kip/in (e.g. the one just identified from the static test).
     stiffness_2 : float, optional
@@ -51,6 +60,12 @@ def spring_model(
     """
     from ..response import SpringModel
 
+    if static is not None:
+        stiffness = static["stiffness"] if stiffness is None else stiffness
+        if precompression is None and yield_displacement is None:
+            precompression = static["precompression"]
+            if stiffness_2 is None:
+                stiffness_2 = static["stiffness_2"]
     given = {
         "--stiffness": stiffness,
         "--stiffness-2": stiffness_2,

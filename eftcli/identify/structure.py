@@ -37,7 +37,7 @@ table acceleration times the mass in Section 8.2); without it ``F = 0``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -45,45 +45,34 @@ import numpy as np
 from ..constants import G
 from ..data import Run
 from ..errors import ConvergenceError, OptionError
+from ..results import Result, detail, quantity
 
 # -- stiffness ---------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class StiffnessResult:
-    """Least-squares stiffness from a static loading test.
+@dataclass(frozen=True, kw_only=True)
+class StiffnessResult(Result):
+    """Least-squares stiffness from a static loading test (Fig. 4.10).
 
-    Attributes
-    ----------
-    stiffness : float
-        (Initial) stiffness k, kip/in.
-    stiffness_2 : float or None
-        Stiffness beyond the precompression, kip/in (``None`` for the linear fit).
-    precompression : float or None
-        Breakpoint displacement d, in (``None`` for the linear fit).
-    r_squared : float
-        Coefficient of determination of the fit, -.
-    rms_error : float
-        RMS force residual, kip.
-    samples : int
-        Points used.
-    displacement, force : numpy.ndarray
-        The data, in and kip (for plots).
+    ``stiffness_2`` and ``precompression`` are ``None`` for the linear fit; ``model`` is
+    ``"bilinear"`` or ``"linear"``.  ``displacement`` and ``force`` hold the data (in, kip)
+    for plots.
     """
 
-    stiffness: float
-    stiffness_2: float | None
-    precompression: float | None
-    r_squared: float
-    rms_error: float
-    samples: int
-    displacement: np.ndarray = field(repr=False)
-    force: np.ndarray = field(repr=False)
+    stiffness: float = quantity("kip/in", "Eq. 3.38, Fig. 4.10", "(initial) stiffness k")
+    stiffness_2: float | None = quantity(
+        "kip/in", "Section 4.4", "stiffness beyond the precompression k_2"
+    )
+    precompression: float | None = quantity("in", "Section 4.4", "breakpoint displacement d")
+    r_squared: float = quantity("-", "", "coefficient of determination of the fit")
+    rms_error: float = quantity("kip", "", "RMS force residual")
+    model: str = quantity("", "Section 4.4", "bilinear or linear", init=False)
+    samples: int = quantity("", "", "points used")
+    displacement: np.ndarray | None = detail("measured displacement, in")
+    force: np.ndarray | None = detail("measured force, kip")
 
-    @property
-    def model(self) -> str:
-        """``"bilinear"`` or ``"linear"``."""
-        return "linear" if self.stiffness_2 is None else "bilinear"
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "model", "linear" if self.stiffness_2 is None else "bilinear")
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Fitted restoring force at displacement ``x`` (in), kip."""
@@ -91,27 +80,6 @@ class StiffnessResult:
         if self.stiffness_2 is None or self.precompression is None:
             return self.stiffness * x
         return _bilinear(x, self.stiffness, self.stiffness_2, self.precompression)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready result (kip/in, in)."""
-        return {
-            "stiffness": self.stiffness,
-            "stiffness_2": self.stiffness_2,
-            "precompression": self.precompression,
-            "r_squared": self.r_squared,
-            "rms_error": self.rms_error,
-            "model": self.model,
-            "samples": self.samples,
-        }
-
-
-STIFFNESS_UNITS = {
-    "stiffness": "kip/in",
-    "stiffness_2": "kip/in",
-    "precompression": "in",
-    "r_squared": "-",
-    "rms_error": "kip",
-}
 
 
 def _bilinear(x: np.ndarray, k: float, k2: float, d: float) -> np.ndarray:
@@ -292,87 +260,64 @@ def simulate_sdof(
     return xs, vs
 
 
-@dataclass(frozen=True)
-class DampingResult:
+@dataclass(frozen=True, kw_only=True)
+class DampingResult(Result):
     """Viscous damping, Coulomb friction (and mass) from a free vibration (Section 4.4).
 
-    Attributes
-    ----------
-    damping_ratio : float
-        zeta = c / (2 sqrt(k m)), -.
-    damping_coefficient : float
-        c, kip*s/in.
-    friction : float
-        F_c, kip.
-    mass : float
-        m, kip*s^2/in (fitted when ``fit_mass``).
-    stiffness : float
-        Initial stiffness k used, kip/in.
-    natural_frequency_hz : float
-        sqrt(k/m) / (2 pi), Hz.
-    initial_displacement, initial_velocity : float
-        Fitted initial state, in and in/s.
-    rms_error : float
-        RMS residual in the units of the compared response (in or in/s).
-    confidence_95 : dict
-        ``{quantity: [low, high]}`` 95 % intervals from the Jacobian.
-    response : str
-        ``"displacement"`` or ``"velocity"``.
-    fit_mass : bool
-        Whether the mass was fitted.
-    force_input : str or None
-        Channel used as input force, or ``None`` (free vibration).
-    spring : str
-        Spring model.
-    evaluations : int
-        Model evaluations of the final fit.
-    fit_duration : float
-        Length of the fitted part of the record, s (up to the end of the motion,
-        :func:`motion_end`).
-    time, measured, fitted : numpy.ndarray
-        s and response units (for the plot).
-    stiffness_2 : float or None
-        Second stiffness of the spring used, kip/in (``None`` for a linear spring).
-    breakpoint : float or None
-        Precompression or yield displacement of the spring used, in (``None`` for linear).
-    noise_rms : float
-        Measurement noise of the compared response estimated from the record
-        (:func:`noise_rms`), in or in/s.
+    ``rms_error`` and ``noise_rms`` are in the units of the compared ``response`` (in for
+    the displacement, in/s for the velocity).  ``stiffness_2`` and ``breakpoint`` (the
+    precompression or yield displacement of the spring used) are ``None`` for a linear
+    spring.  ``time``, ``measured`` and ``fitted`` hold the fitted part of the record (s
+    and response units) for the plot.
     """
 
-    damping_ratio: float
-    damping_coefficient: float
-    friction: float
-    mass: float
-    stiffness: float
-    natural_frequency_hz: float
-    initial_displacement: float
-    initial_velocity: float
-    rms_error: float
-    confidence_95: dict[str, list[float]]
-    response: str
-    fit_mass: bool
-    force_input: str | None
-    spring: str
-    evaluations: int
-    fit_duration: float
-    time: np.ndarray = field(repr=False)
-    measured: np.ndarray = field(repr=False)
-    fitted: np.ndarray = field(repr=False)
-    stiffness_2: float | None = None
-    breakpoint: float | None = None
-    noise_rms: float = 0.0
+    damping_ratio: float = quantity("-", "Section 4.4", "zeta = c / (2 sqrt(k m))")
+    damping_coefficient: float = quantity("kip*s/in", "Eq. 3.38", "viscous damping c")
+    friction: float = quantity("kip", "Eq. 3.38, Fig. 3.8", "Coulomb friction F_c")
+    mass: float = quantity("kip*s^2/in", "Eq. 3.38, Section 8.2", "m (fitted with fit_mass)")
+    weight: float = quantity("kip", "Section 4.4", "W = m g", init=False)
+    stiffness: float = quantity("kip/in", "Eq. 3.38", "initial stiffness k used")
+    stiffness_2: float | None = quantity("kip/in", "Section 4.4, Chapter 8", "second stiffness")
+    breakpoint: float | None = quantity(
+        "in", "Section 4.4, Chapter 8", "precompression or yield displacement"
+    )
+    natural_frequency_hz: float = quantity("Hz", "Eq. 3.38", "sqrt(k/m) / (2 pi)")
+    initial_displacement: float = quantity("in", "", "fitted initial displacement")
+    initial_velocity: float = quantity("in/s", "", "fitted initial velocity")
+    rms_error: float = quantity("in", "", "RMS residual of the compared response")
+    noise_rms: float = quantity("in", "", "measurement noise of the record (fourth difference)")
+    residual_to_noise: float | None = quantity(
+        "-", "", "RMS residual over the record's noise (about 1 when the model follows)", init=False
+    )
+    confidence_95: dict[str, list[float]] = quantity(
+        "", "", "{quantity: [low, high]} 95 % intervals from the Jacobian"
+    )
+    response: str = quantity("", "Sections 8.2, 8.3", "displacement or velocity")
+    fit_mass: bool = quantity("", "Section 8.2", "the mass was fitted")
+    force_input: str | None = quantity("", "Section 7.3.1", "channel of the input force")
+    spring: str = quantity("", "Section 4.4, Chapter 8", "spring model")
+    samples: int | None = quantity("", "", "samples fitted", init=False)
+    evaluations: int = quantity("", "", "model evaluations of the final fit")
+    fit_duration: float = quantity("s", "", "length of the fitted part (to the end of the motion)")
+    time: np.ndarray | None = detail("time of the fitted part, s")
+    measured: np.ndarray | None = detail("measured response (in or in/s)")
+    fitted: np.ndarray | None = detail("fitted response (in or in/s)")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weight", self.mass * G)
+        object.__setattr__(self, "samples", None if self.time is None else int(self.time.size))
+        ratio = None
+        if self.measured is not None:
+            # The noise is taken as at least NOISE_FLOOR_FRACTION of the record's peak.
+            floor = NOISE_FLOOR_FRACTION * float(np.max(np.abs(self.measured), initial=0.0))
+            noise = max(self.noise_rms, floor)
+            ratio = self.rms_error / noise if noise > 0 else None
+        object.__setattr__(self, "residual_to_noise", ratio)
 
     @property
-    def residual_to_noise(self) -> float | None:
-        """RMS residual over the record's noise (about 1 when the model follows the record).
-
-        The noise is taken as at least :data:`NOISE_FLOOR_FRACTION` of the record's peak;
-        ``None`` for a record without samples.
-        """
-        floor = NOISE_FLOOR_FRACTION * float(np.max(np.abs(self.measured), initial=0.0))
-        noise = max(self.noise_rms, floor)
-        return self.rms_error / noise if noise > 0 else None
+    def response_unit(self) -> str:
+        """Unit of the compared response: in or in/s."""
+        return "in" if self.response == "displacement" else "in/s"
 
     @property
     def follows_record(self) -> bool:
@@ -380,49 +325,13 @@ class DampingResult:
         ratio = self.residual_to_noise
         return ratio is None or ratio <= RESIDUAL_NOISE_WARNING
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready result (kip, in, s)."""
+    def record_units(self) -> dict[str, str]:
+        """The declared units, with the residual and noise in the compared response's unit."""
         return {
-            "damping_ratio": self.damping_ratio,
-            "damping_coefficient": self.damping_coefficient,
-            "friction": self.friction,
-            "mass": self.mass,
-            "weight": self.mass * G,
-            "stiffness": self.stiffness,
-            "stiffness_2": self.stiffness_2,
-            "breakpoint": self.breakpoint,
-            "natural_frequency_hz": self.natural_frequency_hz,
-            "initial_displacement": self.initial_displacement,
-            "initial_velocity": self.initial_velocity,
-            "rms_error": self.rms_error,
-            "noise_rms": self.noise_rms,
-            "residual_to_noise": self.residual_to_noise,
-            "confidence_95": self.confidence_95,
-            "response": self.response,
-            "fit_mass": self.fit_mass,
-            "force_input": self.force_input,
-            "spring": self.spring,
-            "samples": int(self.time.size),
-            "evaluations": self.evaluations,
-            "fit_duration": self.fit_duration,
+            **super().record_units(),
+            "rms_error": self.response_unit,
+            "noise_rms": self.response_unit,
         }
-
-
-DAMPING_UNITS = {
-    "damping_ratio": "-",
-    "damping_coefficient": "kip*s/in",
-    "friction": "kip",
-    "mass": "kip*s^2/in",
-    "weight": "kip",
-    "stiffness": "kip/in",
-    "stiffness_2": "kip/in",
-    "breakpoint": "in",
-    "natural_frequency_hz": "Hz",
-    "residual_to_noise": "-",
-    "initial_displacement": "in",
-    "initial_velocity": "in/s",
-    "fit_duration": "s",
-}
 
 
 def _crossing_period(y: np.ndarray, dt: float) -> float | None:
@@ -686,8 +595,6 @@ def identify_damping(
 
 
 __all__ = [
-    "DAMPING_UNITS",
-    "STIFFNESS_UNITS",
     "NOISE_FLOOR_FRACTION",
     "DampingResult",
     "StiffnessResult",

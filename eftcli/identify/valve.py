@@ -36,13 +36,14 @@ than a fit.  A relative fit error above :data:`FIT_ERROR_WARNING` is flagged by 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..data import Run
 from ..errors import ConvergenceError, OptionError
+from ..results import Column, Result, detail, quantity
 from .flow import SPOOL_LIMIT
 
 
@@ -76,105 +77,143 @@ class FrequencyResponse:
         return np.degrees(np.unwrap(np.angle(self.response)))
 
 
-@dataclass(frozen=True)
-class ValveResult:
+@dataclass(frozen=True, kw_only=True)
+class ValveResult(Result):
     """Identified servovalve dynamics (Eq. A3.4, Eq. 4.6).
 
-    Attributes
-    ----------
-    gain : float
-        Valve gain K_s, fraction of full opening per V (Eq. 3.47).
-    natural_frequency_hz : float
-        Equivalent natural frequency omega_v / (2 pi), Hz.
-    damping_ratio : float
-        Equivalent damping ratio zeta_v.
-    delay_ms : float
-        Response delay 2 zeta_v / omega_v, ms (Eq. 4.6).
-    delay_regression_ms : float
-        Delay from the phase-frequency regression below ``regression_f_max``, ms (Fig. 4.6).
-    fit_rms_error : float
-        RMS of the relative complex fit residual |H_model - H| / |H| over the fitted points.
-    thesis_gain, thesis_natural_frequency_hz, thesis_damping_ratio, thesis_delay_ms : float or None
-        Thesis-style estimates (Appendix 3, Eq. 2.34); the last three are ``None`` when
-        the phase does not reach -90 degrees within the coherent band.
-    points_fitted : int
-        Number of frequency points in the fit.
-    f_max : float
-        Upper frequency of the fit, Hz.
-    coherence_min : float
-        Coherence threshold of the fit.
-    segment_length : int
-        Welch segment length, samples (frequency resolution rate/segment_length Hz).
-    frequency_response : FrequencyResponse
-        The measured response, for plots and the campaign file.
+    The thesis-style estimates (Appendix 3, Eq. 2.34) ``thesis_natural_frequency_hz``,
+    ``thesis_damping_ratio`` and ``thesis_delay_ms`` are ``None`` when the phase does not
+    reach -90 degrees within the coherent band.  ``frequency_response`` holds the measured
+    response (for plots; recorded as the ``frequency_response`` table).
     """
 
-    gain: float
-    natural_frequency_hz: float
-    damping_ratio: float
-    delay_ms: float
-    delay_regression_ms: float
-    fit_rms_error: float
-    thesis_gain: float
-    thesis_natural_frequency_hz: float | None
-    thesis_damping_ratio: float | None
-    thesis_delay_ms: float | None
-    points_fitted: int
-    f_max: float
-    coherence_min: float
-    regression_f_max: float
-    segment_length: int
-    frequency_response: FrequencyResponse = field(repr=False)
+    gain: float = quantity("1/V", "Eq. 3.47, Eq. A3.4", "valve gain K_s, fraction per V")
+    natural_frequency_hz: float = quantity(
+        "Hz", "Eq. A3.4", "equivalent natural frequency omega_v / (2 pi)"
+    )
+    damping_ratio: float = quantity("-", "Eq. A3.4", "equivalent damping ratio zeta_v")
+    delay_ms: float = quantity("ms", "Eq. 4.6", "response delay 2 zeta_v / omega_v")
+    delay_regression_ms: float = quantity(
+        "ms", "Fig. 4.6", "delay from the phase regression below regression_f_max_hz"
+    )
+    fit_rms_error: float = quantity(
+        "-", "Eq. A3.4", "RMS of the relative complex fit residual |H_model - H| / |H|"
+    )
+    thesis_gain: float = quantity("1/V", "Appendix 3", "gain from the low-frequency asymptote")
+    thesis_natural_frequency_hz: float | None = quantity(
+        "Hz", "Appendix 3", "frequency of the 90-degree phase point"
+    )
+    thesis_damping_ratio: float | None = quantity("-", "Eq. 2.34", "1 / (2 |H(f_90)| / K_s)")
+    thesis_delay_ms: float | None = quantity(
+        "ms", "Eq. 4.6", "2 zeta / omega at the 90-degree point"
+    )
+    points_fitted: int = quantity("", "", "frequency points in the fit")
+    f_max_hz: float = quantity("Hz", "", "upper frequency of the fit")
+    coherence_min: float = quantity("-", "", "coherence threshold of the fitted points")
+    regression_f_max_hz: float = quantity(
+        "Hz", "Fig. 4.6", "upper frequency of the phase regression"
+    )
+    segment_length: int = quantity(
+        "samples", "", "Welch segment length (resolution rate/length Hz)"
+    )
+    frequency_response: FrequencyResponse | None = detail("the measured H1 response")
 
     def model(self, frequency: np.ndarray) -> np.ndarray:
         """The fitted Eq. (A3.4) evaluated at ``frequency`` (Hz)."""
         return second_order(frequency, self.gain, self.natural_frequency_hz, self.damping_ratio)
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready result (units: gain 1/V, frequency Hz, delay ms)."""
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The measured response as the ``frequency_response`` table (when present)."""
+        fr = self.frequency_response
+        if fr is None:
+            return {}
         return {
-            "gain": self.gain,
-            "natural_frequency_hz": self.natural_frequency_hz,
-            "damping_ratio": self.damping_ratio,
-            "delay_ms": self.delay_ms,
-            "delay_regression_ms": self.delay_regression_ms,
-            "fit_rms_error": self.fit_rms_error,
-            "thesis_gain": self.thesis_gain,
-            "thesis_natural_frequency_hz": self.thesis_natural_frequency_hz,
-            "thesis_damping_ratio": self.thesis_damping_ratio,
-            "thesis_delay_ms": self.thesis_delay_ms,
-            "points_fitted": self.points_fitted,
-            "f_max_hz": self.f_max,
-            "coherence_min": self.coherence_min,
-            "regression_f_max_hz": self.regression_f_max,
-            "segment_length": self.segment_length,
+            "frequency_response": {
+                "frequency": Column(fr.frequency, "Hz"),
+                "magnitude": Column(fr.magnitude(), "1/V"),
+                "phase_deg": Column(fr.phase_deg(), "deg"),
+                "coherence": Column(fr.coherence, "-"),
+                "fitted": Column(fr.used.astype(bool)),
+            }
         }
+
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        t = tables.get("frequency_response")
+        if not t or not all(k in t for k in ("frequency", "magnitude", "phase_deg")):
+            return {}
+        response = np.asarray(t["magnitude"]) * np.exp(1j * np.radians(np.asarray(t["phase_deg"])))
+        n = response.size
+        coherence = np.asarray(t.get("coherence", np.ones(n)), dtype=float)
+        used = np.asarray(t.get("fitted", np.zeros(n, dtype=bool)), dtype=bool)
+        freq = np.asarray(t["frequency"], dtype=float)
+        return {"frequency_response": FrequencyResponse(freq, response, coherence, used)}
 
 
 #: Relative RMS fit error above which the model is reported as not describing the data.
 FIT_ERROR_WARNING = 0.1
-
-#: Units of the keys of :meth:`ValveResult.to_dict`.
-UNITS = {
-    "gain": "1/V",
-    "natural_frequency_hz": "Hz",
-    "damping_ratio": "-",
-    "delay_ms": "ms",
-    "delay_regression_ms": "ms",
-    "fit_rms_error": "-",
-    "thesis_gain": "1/V",
-    "thesis_natural_frequency_hz": "Hz",
-    "thesis_damping_ratio": "-",
-    "thesis_delay_ms": "ms",
-    "f_max_hz": "Hz",
-    "regression_f_max_hz": "Hz",
-}
 
 
 def second_order(frequency: np.ndarray, gain: float, fn: float, zeta: float) -> np.ndarray:
     """Eq. (A3.4) at ``frequency`` (Hz): ``K / (1 - r^2 + 2 j zeta r)``, r = f / f_n."""
     r = np.asarray(frequency, dtype=float) / fn
     return gain / (1.0 - r**2 + 2j * zeta * r)
+
+
+def fit_second_order(
+    frequency: np.ndarray,
+    response: np.ndarray,
+    start: tuple[float, float, float],
+    source: str = "data",
+) -> tuple[float, float, float, float]:
+    """Complex least-squares fit of Eq. (A3.4) to a measured frequency response.
+
+    Residuals are relative, ``(H_model - H) / |H|``, real and imaginary parts stacked
+    (trust-region reflective, ``K_s >= 0``, ``f_n > 0``, ``0 < zeta <= 50``).
+
+    Parameters
+    ----------
+    frequency : numpy.ndarray
+        Frequencies of the fitted points, Hz.
+    response : numpy.ndarray
+        Complex response H at those points (fraction per V).
+    start : (float, float, float)
+        Start values (K_s in 1/V, f_n in Hz, zeta).
+    source : str
+        Name for error messages.
+
+    Returns
+    -------
+    (gain, natural_frequency_hz, damping_ratio, rms_relative_error)
+
+    Raises
+    ------
+    ConvergenceError
+        When the least-squares problem fails or does not converge.
+    """
+    from scipy.optimize import least_squares
+
+    fu, hu = np.asarray(frequency, dtype=float), np.asarray(response)
+    weight = 1.0 / np.abs(hu)
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        d = (second_order(fu, p[0], p[1], p[2]) - hu) * weight
+        return np.concatenate([d.real, d.imag])
+
+    try:
+        sol = least_squares(
+            residual,
+            np.asarray(start, dtype=float),
+            bounds=([0, 1e-3, 1e-4], [np.inf, np.inf, 50.0]),
+            x_scale="jac",
+        )
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ConvergenceError(f"{source}: second-order fit failed ({exc})") from None
+    if not sol.success:
+        raise ConvergenceError(f"{source}: second-order fit did not converge ({sol.message})")
+    gain, fn, zeta = (float(v) for v in sol.x)
+    rms = float(np.sqrt(np.mean(np.abs(second_order(fu, gain, fn, zeta) - hu) ** 2 * weight**2)))
+    return gain, fn, zeta, rms
 
 
 def frequency_response(
@@ -261,8 +300,6 @@ def identify_valve(
     ConvergenceError
         When too few coherent points remain or the fit does not converge.
     """
-    from scipy.optimize import least_squares
-
     if not (f_max > 0 and math.isfinite(f_max)):
         raise OptionError(f"--f-max {f_max!r}: must be a positive frequency (Hz)")
     if not 0.0 <= coherence_min < 1.0:
@@ -318,25 +355,8 @@ def identify_valve(
     else:
         thesis_zeta = thesis_delay = None
 
-    fu, hu = f[used], h[used]
-    weight = 1.0 / np.abs(hu)
-
-    def residual(p: np.ndarray) -> np.ndarray:
-        d = (second_order(fu, p[0], p[1], p[2]) - hu) * weight
-        return np.concatenate([d.real, d.imag])
-
-    p0 = np.array([thesis_gain, f90 if f90 is not None else f_max, thesis_zeta or 0.7])
-    p0[2] = min(max(p0[2], 0.05), 5.0)
-    try:
-        sol = least_squares(
-            residual, p0, bounds=([0, 1e-3, 1e-4], [np.inf, np.inf, 50.0]), x_scale="jac"
-        )
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        raise ConvergenceError(f"{src}: second-order fit failed ({exc})") from None
-    if not sol.success:
-        raise ConvergenceError(f"{src}: second-order fit did not converge ({sol.message})")
-    gain, fn, zeta = (float(v) for v in sol.x)
-    rms = float(np.sqrt(np.mean(np.abs(second_order(fu, gain, fn, zeta) - hu) ** 2 * weight**2)))
+    p0 = (thesis_gain, f90 if f90 is not None else f_max, min(max(thesis_zeta or 0.7, 0.05), 5.0))
+    gain, fn, zeta, rms = fit_second_order(f[used], h[used], p0, source=src)
 
     reg = good & (f <= regression_f_max)
     if reg.sum() < 3:
@@ -360,9 +380,9 @@ def identify_valve(
         thesis_damping_ratio=thesis_zeta,
         thesis_delay_ms=thesis_delay,
         points_fitted=int(used.sum()),
-        f_max=float(f_max),
+        f_max_hz=float(f_max),
         coherence_min=float(coherence_min),
-        regression_f_max=float(regression_f_max),
+        regression_f_max_hz=float(regression_f_max),
         segment_length=nseg,
         frequency_response=FrequencyResponse(f, h, coh, used),
     )
@@ -370,9 +390,9 @@ def identify_valve(
 
 __all__ = [
     "FIT_ERROR_WARNING",
-    "UNITS",
     "FrequencyResponse",
     "ValveResult",
+    "fit_second_order",
     "frequency_response",
     "identify_valve",
     "second_order",

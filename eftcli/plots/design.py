@@ -36,13 +36,14 @@ def plot_gain(design, path: str | os.PathLike[str], overwrite: bool = False) -> 
         ax.set_title("Maximum P gain vs leakage (Fig. 7.2)")
         ax.grid(True, lw=0.3)
     ax = axes[-1]
-    re = np.array([p.real for p in result.poles])
-    im = np.array([p.imag for p in result.poles])
+    poles = result.pole_list()
+    re = np.array([p.real for p in poles])
+    im = np.array([p.imag for p in poles])
     rhp = re >= 0
     ax.plot(re[~rhp], im[~rhp], "kx", ms=7, label="left half-plane")
     if np.any(rhp):
         ax.plot(re[rhp], im[rhp], "rx", ms=9, mew=2, label="right half-plane (unstable)")
-    for x, y, pole in zip(re, im, result.poles, strict=True):
+    for x, y, pole in zip(re, im, poles, strict=True):
         if y > 0:
             ax.annotate(
                 f"{pole.frequency_hz:.1f} Hz",

@@ -46,8 +46,8 @@ def plot_valve(result: Any, path: str | os.PathLike[str], overwrite: bool = Fals
     ax_c.plot(f[sel], fr.coherence[sel], "-", color="C2")
     ax_c.axhline(result.coherence_min, color="0.7", lw=0.8, ls="--")
     for ax in (ax_m, ax_p, ax_c):  # upper end of the model fit
-        ax.axvline(result.f_max, color="C0", lw=0.8, ls=":")
-    ax_c.text(result.f_max, 0.05, f" fit up to {result.f_max:g} Hz", color="C0", fontsize=7)
+        ax.axvline(result.f_max_hz, color="C0", lw=0.8, ls=":")
+    ax_c.text(result.f_max_hz, 0.05, f" fit up to {result.f_max_hz:g} Hz", color="C0", fontsize=7)
     ax_c.set_xlim(0, f_top)
     ax_c.set_ylim(0, 1.05)
     ax_c.set_ylabel("coherence (-)")
@@ -62,7 +62,7 @@ def plot_flow(result: Any, path: str | os.PathLike[str], overwrite: bool = False
     fig, (ax, ax_d) = new_figure(
         2, 1, sharex=True, figsize=(8.0, 6.0), gridspec_kw={"height_ratios": [2, 1]}
     )
-    for i, r in enumerate(result.runs):
+    for i, r in enumerate(result.run_points):
         step = max(1, r.spool_samples.size // 2000)
         ax.plot(
             r.spool_samples[::step],
@@ -82,9 +82,9 @@ def plot_flow(result: Any, path: str | os.PathLike[str], overwrite: bool = False
     ax.set_xlim(-1.05, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
-    ax.set_title(f"Servovalve flow curve (initial gain {result.initial_gain:.4g} in^3/s)")
+    ax.set_title(f"Servovalve flow curve (initial gain {result.initial_flow_gain:.4g} in^3/s)")
     # Run-to-run scatter at each control point (Fig. 4.8): each run minus the curve.
-    for i, r in enumerate(result.runs):
+    for i, r in enumerate(result.run_points):
         ok = np.isfinite(r.flow)
         ax_d.plot(
             result.spool[ok], r.flow[ok] - result.flow[ok], "o-", ms=3, lw=0.6, color=f"C{i % 10}"
@@ -128,7 +128,7 @@ def plot_damping(result: Any, path: str | os.PathLike[str], overwrite: bool = Fa
     fig, (ax, ax_r) = new_figure(
         2, 1, sharex=True, figsize=(8.0, 5.0), gridspec_kw={"height_ratios": [2, 1]}
     )
-    unit = "in" if result.response == "displacement" else "in/s"
+    unit = result.response_unit
     ax.plot(result.time, result.measured, "-", color="0.4", lw=1.0, label="measured")
     ax.plot(
         result.time,
