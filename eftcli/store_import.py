@@ -152,7 +152,8 @@ def import_files(
     * ``.csv``: a table named after the file stem (``true``/``false`` columns as bool);
     * ``.h5``/``.hdf5``: the top-level 1-D numeric datasets as a table named after the
       stem, with their ``units`` attributes; the root attributes as result values (JSON
-      text decoded; the members of a ``summary`` object become top-level values);
+      text decoded; the members of a ``summary`` object become top-level values; an
+      attribute ``<key>_units`` gives the unit of ``<key>``);
     * ``.toml``: a system file: every given and derived value with its unit
       (:meth:`eftcli.config.SystemConfig.summary`);
     * a command file (Appendix 5 format, ``.txt``): its summary (N, dt, duration, peak,
@@ -202,6 +203,14 @@ def import_files(
                 result.update(summary)
             result.update(attrs)
             all_units.update({f"{_table_name(p)}.{k}": v for k, v in u.items()})
+            # A root attribute <key>_units (e.g. dt_units = "s") is the unit of <key>.
+            all_units.update(
+                {
+                    k[: -len("_units")]: v
+                    for k, v in attrs.items()
+                    if k.endswith("_units") and isinstance(v, str) and k[: -len("_units")] in attrs
+                }
+            )
         elif ext == ".toml":
             rec = load_system(p).record().to_record()
             result.update(rec.result)

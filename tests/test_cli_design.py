@@ -165,22 +165,29 @@ def test_export_compensator_cli(tmp_path, sdof_system, flow_csv):
         "export", "compensator", "--config", sdof_system, "--out-dir", tmp_path / "e", "--mode", "x"
     )
     assert r3.exit_code == 2 and not (tmp_path / "e").exists()
-    if shutil.which("gcc"):
-        import subprocess
 
-        subprocess.run(
-            [
-                "gcc",
-                "-std=c99",
-                "-Wall",
-                "-Werror",
-                "-c",
-                str(d / "eft_compensator.c"),
-                "-o",
-                str(tmp_path / "a.o"),
-            ],
-            check=True,
-        )
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
+def test_exported_compensator_compiles_with_gcc(tmp_path, sdof_system, flow_csv):
+    import subprocess
+
+    d = tmp_path / "dsp"
+    r = invoke("export", "compensator", "--config", sdof_system, "--flow", flow_csv, "--out-dir", d)
+    assert r.exit_code == 0, r.output
+    subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-Wall",
+            "-Werror",
+            "-c",
+            str(d / "eft_compensator.c"),
+            "-o",
+            str(tmp_path / "a.o"),
+        ],
+        check=True,
+    )
+    assert (tmp_path / "a.o").stat().st_size > 0
 
 
 # -- eft check: one test per limit, steps at the ends, bad input, --store ---------------------

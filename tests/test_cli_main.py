@@ -45,17 +45,47 @@ def test_every_command_help_works_and_states_units():
         else:
             yield path, cmd
 
-    seen = 0
+    seen = set()
     for path, cmd in walk(root, []):
         res = runner.invoke(app, [*path, "--help"])
         assert res.exit_code == 0, (path, res.output)
-        seen += 1
+        seen.add(" ".join(path))
         for p in cmd.params:
             if getattr(p, "type", None) is not None and p.type.name == "float":
                 assert p.help and UNIT.search(p.help), (
                     f"eft {' '.join(path)} {p.opts}: help must state the unit: {p.help!r}"
                 )
-    assert seen >= 4
+    assert seen == COMMANDS  # every command of the README, each walked once
+
+
+#: Every ``eft`` command (the README's list): a new command must be added here.
+COMMANDS = {
+    "config check",
+    "make-command",
+    "make-sweep",
+    "show",
+    "identify valve",
+    "identify flow",
+    "identify stiffness",
+    "identify damping",
+    "design gain",
+    "design flow-test",
+    "design compensation",
+    "check",
+    "export header",
+    "export compensator",
+    "simulate",
+    "synth valve-sweep",
+    "synth flow-run",
+    "synth free-vibration",
+    "synth static-load",
+    "store ls",
+    "store show",
+    "store export",
+    "store add",
+    "report",
+    "run",
+}
 
 
 def test_help_does_not_import_heavy_modules():

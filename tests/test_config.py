@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from eftcli.config import SCHEMA, from_dict, load_system, readiness
@@ -28,9 +26,13 @@ def test_table_4_1_system_derived_values(sdof_system):
 
 def test_damping_from_ratio_and_back():
     cfg = from_dict({"structure": {"mass": 0.04, "stiffness": 4.0, "damping_ratio": 0.05}})
-    c = cfg.require("structure.damping")
-    assert c == pytest.approx(2 * 0.05 * math.sqrt(4.0 * 0.04))
+    # c = 2 zeta sqrt(k m) = 2 x 0.05 x sqrt(0.16) = 0.04 kip*s/in (by hand)
+    assert cfg.require("structure.damping") == pytest.approx(0.04, rel=1e-12)
     assert cfg.require("structure.damping_ratio") == 0.05
+    # Table 4.1 / Section 4.4: W = 15.5 kip, k = 3.96 kip/in and c = 0.024 kip*s/in are
+    # "about 3.0% of critical"; back from 3.0% the thesis's c within 1%.
+    cart = from_dict({"structure": {"weight": 15.5, "stiffness": 3.96, "damping_ratio": 0.030}})
+    assert cart.require("structure.damping") == pytest.approx(0.024, rel=0.01)
 
 
 def test_derived_valve_gain_and_delay():

@@ -95,9 +95,12 @@ def test_flow_gain_eq_4_7_and_capacity_from_specification():
     assert caps.flow_capacity_gpm == pytest.approx(147, abs=0.6)  # Section 4.2.4: 147 gpm
     assert caps.flow_capacity == pytest.approx(564, abs=0.5)  # 564 in^3/s
     assert caps.max_force == 17.5 and caps.actuator_capacity_source == "system file"
-    assert caps.max_velocity == pytest.approx(0.8 * caps.flow_capacity / 12.73)
+    # Appendix 3: 80% of the 564 in^3/s over A = 12.73 in^2 = 35.45 in/s (by hand)
+    assert caps.max_velocity == pytest.approx(35.45, abs=0.01)
     est = capacities(cfg_with(actuator__capacity=None))
-    assert est.actuator_capacity == pytest.approx(2.65 * 12.73)
+    # "90% of the supply pressure times the piston area": P_s = 2.65 ksi is already the
+    # effective 90% (Section 4.2.4), times 12.73 in^2 = 33.73 kip (by hand)
+    assert est.actuator_capacity == pytest.approx(33.73, abs=0.005)
     assert est.actuator_capacity_source == "P_s A"
 
 

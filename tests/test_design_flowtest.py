@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,8 @@ import pytest
 from eftcli.config import from_dict
 from eftcli.design.flowtest import error_ratio, flow_test_plan, frequency_for_ratio
 from eftcli.errors import MissingKeyError, OptionError
+
+CART = Path(__file__).resolve().parents[1] / "pipelines" / "sdof-cart" / "system.toml"
 
 SYSTEM = {
     "actuator": {"area": 12.73, "stroke": 10.0},
@@ -33,13 +36,34 @@ def test_frequency_solves_eq_a3_6():
         assert abs(12.73 * s / (12.73 * s + gain)) == pytest.approx(0.9, rel=1e-12)
 
 
-def test_amplitudes_reach_openings_in_the_linear_model():
-    plan = flow_test_plan(from_dict(SYSTEM), openings=(0.2, 0.6))
+def test_amplitudes_reach_openings_on_the_simulated_actuator():
+    """The planned amplitudes, run on the whole Chapter 3 model in displacement control
+    (eft synth flow-run: three-stage servovalve, actuator in air, linear K_v), open the
+    spool to the target and move the piston as planned, within the 10% the linear design
+    model leaves out (the servovalve's own lag)."""
+    from eftcli.config import load_system
+    from eftcli.simulate.synth import flow_run
+
+    cfg = load_system(CART)
+    plan = flow_test_plan(cfg, openings=(0.2, 0.6))
     for o in plan.openings:
-        # spool = K_s G_p |G_eu| C_d X at the design frequency
-        assert 0.1 * 1.0 * 0.9 * 2.0 * o.amplitude == pytest.approx(o.spool_opening)
-        assert o.stroke_fraction == pytest.approx(o.amplitude / 5.0)
-        assert o.piston_amplitude == pytest.approx(math.sqrt(0.19) * o.amplitude)
+        run = flow_run(
+            cfg,
+            None,
+            amplitude=o.amplitude,
+            frequency=plan.frequency_initial,
+            cycles=6,
+            rate=1000,
+            p_gain=plan.p_gain,
+        ).run
+        steady = slice(run.npts // 2, None)  # the last three cycles
+        assert np.max(np.abs(run.channels["spool"][steady])) == pytest.approx(
+            o.spool_opening, rel=0.1
+        )
+        displacement = run.channels["displacement"][steady]
+        half_swing = 0.5 * float(np.ptp(displacement))
+        assert half_swing == pytest.approx(o.piston_amplitude, rel=0.1)
+        assert o.stroke_fraction == pytest.approx(o.amplitude / 5.0)  # half of the 10-in stroke
 
 
 def test_thesis_test_amplitudes_reach_the_tabulated_openings():

@@ -1,224 +1,331 @@
-"""Make-level behaviour of the pipeline chain (root Makefile) on a tiny pipeline.
+"""`eft run` on pipelines (eftcli.pipeline, eftcli.cli.run).
 
-* touching one input re-runs only the steps downstream of it (``make -t`` / ``-q`` / ``-n``);
-* a failing capacity check (``eft check`` exit 1) stops the chain before anything
-  downstream is produced, and is recorded in the campaign as failed.
+A third pipeline is made the way the README tells a lab to add a specimen - copy
+pipelines/sdof-cart/pipeline.toml and edit values - in a temporary directory, with its lab
+runs made by `eft run <pipeline> --sample-data`, and run end to end.  On copies of that
+built campaign:
+
+* a second run runs nothing and says so;
+* changing one input re-runs only the steps that read it (and the report);
+* changing one option in pipeline.toml re-runs that step and what reads its outputs;
+* a failing capacity check (exit 1) stops what is downstream of it and removes the
+  outputs of earlier runs there;
+* ``-j 2`` runs independent steps at once with the same results.
 """
 
 from __future__ import annotations
 
-import os
+import json
 import re
 import shutil
-import subprocess
-import time
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
 from eftcli import store
+from eftcli.cli.main import app
+from eftcli.pipeline import read_result, targets
+
+# The campaign is built once per module; its tests share the worker that built it.
+pytestmark = pytest.mark.xdist_group("pipeline")
 
 REPO = Path(__file__).resolve().parents[1]
-SYSTEM = REPO / "pipelines" / "sdof-cart" / "system.toml"
-EFT = REPO / ".venv" / "bin" / "eft"
-
-pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="GNU make is not installed")
-
-RUNS = """
-VALVE_RUN := {d}/valve.csv
-FLOW_RUNS := {d}/flow_1in.csv {d}/flow_2in.csv
-STATIC_RUN := {d}/static.csv
-FREEVIB_RUN := {d}/free.csv
-COMMANDS := {commands}
-CMD_big := make-sweep --amplitude {amp} --f-max 2 --duration 4 --dt 0.002
-CMD_big_INPUTS :=
-CMD_small := make-command {d}/record.at2 --config $(SYSTEM) --pga 0.1
-CMD_small_INPUTS := {d}/record.at2 $(SYSTEM)
-"""
+CART = REPO / "pipelines" / "sdof-cart"
+TRUTH_ZETA = 0.030097  # damping ratio of the Table 4.1 cart (c = 0.024 kip*s/in)
 
 
-def _pipeline(
-    tmp_path: Path, amplitude: float = 1.0, commands: str = "big small", options: str = ""
-) -> tuple[Path, list[str]]:
-    pipe, data, build = tmp_path / "pipe", tmp_path / "data", tmp_path / "build"
-    pipe.mkdir()
+def _edit(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new)
+
+
+def make_lab(root: Path) -> Path:
+    """A new specimen's pipeline: the sdof-cart file copied, paths and a few values edited."""
+    pipe = root / "pipelines" / "lab3"
+    pipe.mkdir(parents=True)
+    data = root / "data"
     data.mkdir()
-    shutil.copy(SYSTEM, pipe / "system.toml")
-    (pipe / "runs.mk").write_text(RUNS.format(d=data, amp=amplitude, commands=commands))
-    _options(pipe, options)
-    for name in (
-        "valve.csv",
-        "flow_1in.csv",
-        "flow_2in.csv",
-        "static.csv",
-        "free.csv",
-        "record.at2",
-    ):
-        (data / name).write_text("placeholder\n")
-    args = [
-        "make",
-        "--no-print-directory",
-        "-C",
-        str(REPO),
-        f"PIPELINE_DIR={pipe}",
-        f"BUILD_DIR={build}",
-        "STAMP=",
-        "EFT_SOURCES=",  # "missing" steps and the report do not depend on the
-        "REPORT_SOURCES=",  # repository's eftcli files here
-    ]
-    return build, args
+    shutil.copy(CART / "system.toml", pipe / "system.toml")
+    shutil.copy(REPO / "sample_data" / "synthetic_record.at2", data / "record.at2")
+    shutil.copy(REPO / "sample_data" / "sdof-cart" / "table_4_2_flow.csv", data / "table.csv")
+    text = (CART / "pipeline.toml").read_text()
+    text = _edit(text, "../../sample_data/sdof-cart/table_4_2_flow.csv", "../../data/table.csv")
+    text = _edit(text, "../../sample_data/sdof-cart/", "../../data/")
+    text = _edit(text, "../../sample_data/synthetic_record.at2", "../../data/record.at2")
+    text = _edit(text, "duration = 100\n", "duration = 12\n")  # a shorter valve sweep
+    text = _edit(text, "end = 21\n", "end = 6\n")  # shorter commands
+    text = _edit(text, "duration = 32\n", "duration = 5\n")
+    (pipe / "pipeline.toml").write_text(text)
+    return pipe
 
 
-def _options(pipe: Path, options: str) -> None:
-    """(Re)write the pipeline's step options (pipeline.mk)."""
-    text = "include $(P)/runs.mk\nDAMPING_OPTS := --weight 15.5\n" + options
-    (pipe / "pipeline.mk").write_text(text)
+def eft(*args: str) -> tuple[int, str]:
+    res = CliRunner().invoke(app, list(args))
+    if res.exception is not None and not isinstance(res.exception, SystemExit):
+        raise res.exception
+    return res.exit_code, res.output
 
 
-def _make(args: list[str], *targets: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [*args, *targets], capture_output=True, text=True, timeout=120, check=False
+def ran(output: str) -> set[str]:
+    """The steps a run ran: the `[step] eft ...` line each prints."""
+    return set(re.findall(r"^\[([a-z/_.-]+)\] eft ", output, re.M))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory):
+    """The third pipeline, its lab runs made with --sample-data and run end to end once."""
+    root = tmp_path_factory.mktemp("lab")
+    make_lab(root)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(root)
+        code, out = eft("run", "lab3", "--sample-data")
+        assert code == 0, out
+        code, out = eft("run", "lab3")
+    return root, code, out
+
+
+@pytest.fixture
+def lab(built, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A copy of the built campaign to change (the working directory is its root)."""
+    root = tmp_path / "lab"
+    shutil.copytree(built[0], root)
+    monkeypatch.chdir(root)
+    return root
+
+
+def test_third_pipeline_runs_end_to_end_then_a_second_run_runs_nothing(built, lab) -> None:
+    _, code, out = built
+    assert code == 0, out
+    every = {t.name for t in _plan_tasks()}
+    assert ran(out) == every and len(every) == 17
+    assert "report: build/lab3/report.html" in out
+    camp = lab / "build" / "lab3" / "campaign.h5"
+    versions = store.current_versions(camp)
+    assert set(versions) == every - {"report"}
+    assert all(v.status == "ok" for v in versions.values())
+    # The identified damping of the simulated cart, read back by attribute.
+    damping = read_result(camp, "identify/damping")
+    assert damping.damping_ratio == pytest.approx(TRUTH_ZETA, rel=0.05)
+    assert damping.samples == damping.to_dict()["samples"] > 0
+    before = len(store.list_versions(camp))
+    code, out = eft("run", "lab3")
+    assert code == 0 and ran(out) == set()
+    assert "nothing to run, all 17 steps are up to date" in out
+    assert len(store.list_versions(camp)) == before
+
+
+def _plan_tasks():
+    from eftcli.cli.run import signature
+    from eftcli.pipeline import load_pipeline
+    from eftcli.pipeline.plan import plan
+
+    return plan(load_pipeline("pipelines/lab3/pipeline.toml"), signature).tasks
+
+
+def would_run(output: str) -> set[str]:
+    """The steps a dry run lists."""
+    return set(re.findall(r"^would run \[([a-z/_.-]+)\]", output, re.M))
+
+
+def test_changed_input_reruns_only_the_steps_that_read_it(lab: Path) -> None:
+    fv = lab / "data" / "free_vibration.csv"
+    fv.touch()  # a new date, the same bytes: nothing to do
+    assert would_run(eft("run", "lab3", "--dry-run")[1]) == set()
+    lines = fv.read_text().splitlines()
+    lines[5] = lines[5][:-1] + ("1" if lines[5][-1] != "1" else "2")  # one sample's last digit
+    fv.write_text("\n".join(lines) + "\n")
+    code, out = eft("run", "lab3", "--dry-run")
+    assert (
+        code == 0 and "would run [identify/damping]: input data/free_vibration.csv changed" in out
     )
+    assert would_run(out) == {"identify/damping", "report"}
+    code, out = eft("run", "lab3", "structure")  # the make target: stiffness and damping
+    assert code == 0, out
+    assert ran(out) == {"identify/damping"}
+    assert would_run(eft("run", "lab3", "--dry-run")[1]) == {"report"}
 
 
-def _steps(dry_run_output: str) -> set[str]:
-    """Steps a `make -n` would run: the [step] tags each recipe prints."""
-    return set(re.findall(r'echo "\[([a-z/-]+)\]', dry_run_output))
+def test_changed_option_reruns_that_step_and_what_reads_its_outputs(lab: Path) -> None:
+    toml = lab / "pipelines" / "lab3" / "pipeline.toml"
+    text = toml.read_text()
+    # the same options, spelled with other spacing and comments: nothing to re-run
+    toml.write_text(text.replace("f-max = 10\n", "f-max   =  10   # Hz\n"))
+    assert would_run(eft("run", "lab3", "--dry-run")[1]) == set()
+    toml.write_text(text.replace("f-max = 10\n", "f-max = 8\n"))
+    code, out = eft("run", "lab3", "--dry-run")
+    assert "would run [commands/sweep]: its command line changed (--f-max 10 -> 8)" in out
+    branch = {"commands/sweep", "check/sweep", "rehearse/sweep"}
+    assert would_run(out) == branch | {"report"}
+    code, out = eft("run", "lab3", "rehearse")
+    assert code == 0, out
+    assert ran(out) == branch
+    v = store.read_version(lab / "build/lab3/campaign.h5", "commands/sweep")
+    assert "--f-max 8" in v.command_line and v.version == 2
 
 
-def _bump(path: Path, root: Path) -> None:
-    """Make ``path`` newer than every other file under ``root`` (all aged 100 s first)."""
-    old = time.time() - 100
-    for p in root.rglob("*"):
-        os.utime(p, (old, old))
-    os.utime(path, (old + 50, old + 50))
+def test_parallel_run_gives_the_results_of_a_sequential_one(lab: Path, tmp_path: Path) -> None:
+    import os
+
+    other = tmp_path / "other"
+    shutil.copytree(lab, other)
+    for root in (lab, other):  # the same number, new bytes: the flow branch re-runs
+        p = root / "data" / "flow_2in.csv"
+        p.write_text(p.read_text().replace("0.0", "0.00", 1))
+    code, out = eft("run", "lab3", "check", "-j", "2")
+    assert code == 0, out
+    expected = {"identify/flow", "check/record", "check/sweep"}
+    assert ran(out) == expected
+    # each step's output is printed in one block after its command line
+    block = out.split("[identify/flow] eft identify flow", 1)[1].split("\n[", 1)[0]
+    assert "Flow curve from 5 run(s)" in block and "recorded in" in block
+    os.chdir(other)
+    code, seq = eft("run", "lab3", "check")
+    assert code == 0 and ran(seq) == expected
+    for name in ("flow.csv", "check-record.json", "check-sweep.json"):
+        a, b = (root / "build" / "lab3" / name for root in (lab, other))
+        assert a.read_text() == b.read_text(), name
 
 
-def test_touching_one_input_reruns_only_downstream(tmp_path: Path) -> None:
-    build, args = _pipeline(tmp_path)
-    for sub in (".stamps", "commands", "rehearse", "compensator"):
-        (build / sub).mkdir(parents=True)
-    everything = _steps(_make(args, "-n", "report").stdout)
-    assert {
-        "system",
-        "identify/valve",
-        "identify/flow",
-        "check/big",
-        "rehearse/small",
-        "export/header",
-        "report",
-    } <= everything
-    assert _make(args, "-t", "report").returncode == 0  # mark every step as done
-    assert _make(args, "-q", "report").returncode == 0  # nothing left to do
-
-    _bump(tmp_path / "data" / "free.csv", tmp_path)
-    assert _make(args, "-q", "report").returncode == 1
-    assert _steps(_make(args, "-n", "report").stdout) == {"identify/damping", "report"}
-    assert _make(args, "-t", "report").returncode == 0
-
-    _bump(tmp_path / "data" / "flow_2in.csv", tmp_path)
-    rerun = _steps(_make(args, "-n", "report").stdout)
-    assert rerun == {
-        "identify/flow",
-        "check/big",
-        "check/small",
-        "export/header",
-        "export/compensator",
-        "design/compensation",
-        "rehearse/big",
-        "rehearse/small",
-        "report",
-    }
-    assert _make(args, "-t", "report").returncode == 0
-
-    _bump(tmp_path / "data" / "record.at2", tmp_path)
-    rerun = _steps(_make(args, "-n", "report").stdout)
-    assert {"commands/small", "check/small", "rehearse/small", "report"} <= rerun
-    assert not rerun & {"commands/big", "check/big", "rehearse/big", "identify/flow", "design/gain"}
-
-
-@pytest.mark.skipif(not EFT.exists(), reason="the .venv with eft is not installed")
-def test_failing_capacity_check_stops_the_chain(tmp_path: Path) -> None:
+def test_failing_capacity_check_stops_what_is_downstream(lab: Path) -> None:
+    toml = lab / "pipelines" / "lab3" / "pipeline.toml"
     # 30 kip > 50% of the 35-kip actuator: `eft check` exits 1.
-    build, args = _pipeline(tmp_path, amplitude=30.0, commands="big")
-    stamps = build / ".stamps"
-    stamps.mkdir(parents=True)
-    assert _make(args, "-n", "header").returncode == 0  # make writes its option files
-    (stamps / "flow").write_text("missing\n")  # the flow step counts as done (not run)
-    _bump(stamps / "flow", tmp_path)  # newer than the system file, flow runs and options
-    # Outputs of an earlier, passing run of this command must not survive looking current.
-    (build / "rehearse").mkdir()
-    (build / "rehearse" / "big.h5").write_text("earlier rehearsal")
-    (build / "report.html").write_text("earlier report: all checks pass")
-    res = _make(args, "header")
-    assert res.returncode != 0, res.stdout
-    assert "a capacity limit is exceeded: the chain stops here" in res.stdout
-    assert (build / "commands" / "big.txt").is_file()  # upstream of the check: produced
-    assert not (stamps / "check-big").exists()
-    assert not (stamps / "header").exists() and not (build / "eft_nonlinear.h").exists()
-    assert not (build / "rehearse").exists() or not any((build / "rehearse").iterdir())
-    assert not (build / "report.html").exists()
-    v = store.read_version(build / "campaign.h5", "check/big")
-    assert "--flow" in v.command_line or not (build / "flow.csv").exists()
-    assert v.status == "failed"
-    assert v.result["verdict"] == "fail"
+    toml.write_text(
+        toml.read_text().replace("amplitude = 2.0\nf-max = 10", "amplitude = 30.0\nf-max = 10")
+    )
+    b = lab / "build" / "lab3"
+    assert (b / "rehearse" / "sweep.h5").is_file() and (b / "report.html").is_file()
+    code, out = eft("run", "lab3")
+    assert code == 1, out
+    assert "[check/sweep] a capacity limit is exceeded: the chain stops here" in out
+    assert ran(out) == {"commands/sweep", "check/sweep"}
+    assert (b / "commands" / "sweep.txt").is_file()  # upstream of the check: produced
+    # outputs of the earlier, passing run downstream of the check are gone
+    for gone in ("rehearse/sweep.h5", "rehearse/sweep.png", "report.html", "eft_nonlinear.h"):
+        assert not (b / gone).exists(), gone
+    assert (b / "rehearse" / "record.h5").is_file()  # not downstream of check/sweep
+    v = store.read_version(b / "campaign.h5", "check/sweep")
+    assert v.status == "failed" and v.result["verdict"] == "fail"
+    assert "--flow build/lab3/flow.csv" in v.command_line
     assert any(
         c["name"] == "peak effective force" and c["passed"] is False for c in v.result["checks"]
     )
+    assert json.loads((b / "check-sweep.json").read_text())["verdict"] == "fail"
+    # the next run tries the check again (its last run failed) and stops again
+    code, out = eft("run", "lab3", "check", "--dry-run")
+    assert "would run [check/sweep]: its last run failed" in out
+    assert eft("run", "lab3", "check")[0] == 1
 
 
-def test_changed_option_reruns_that_step_and_downstream_only(tmp_path: Path) -> None:
-    build, args = _pipeline(tmp_path)
-    pipe = tmp_path / "pipe"
-    for sub in (".stamps", "commands", "rehearse", "compensator"):
-        (build / sub).mkdir(parents=True)
-    assert _make(args, "-t", "report").returncode == 0
-    assert _make(args, "-q", "report").returncode == 0
-    # the same options, spelled with other spacing: nothing to re-run, twice over
-    _options(pipe, "DAMPING_OPTS :=   --weight  15.5  \n")
-    assert _make(args, "-q", "report").returncode == 0
-    assert _make(args, "-q", "report").returncode == 0
-
-    _options(pipe, "DAMPING_OPTS := --weight 15.6\n")
-    assert _steps(_make(args, "-n", "report").stdout) == {"identify/damping", "report"}
-    assert "--weight 15.6" in (build / ".stamps" / "damping.opts").read_text()
-    assert _make(args, "-t", "report").returncode == 0
-    assert _make(args, "-q", "report").returncode == 0  # the option file is not rewritten
-
-    _options(pipe, "DAMPING_OPTS := --weight 15.6\nCHECK_OPTS := --store $(STORE)\n")
-    assert _steps(_make(args, "-n", "report").stdout) == {
-        "check/big",
-        "check/small",
-        "export/header",
-        "export/compensator",
-        "design/compensation",
-        "rehearse/big",
-        "rehearse/small",
-        "report",
+def test_list_shows_each_step_with_its_status(lab: Path) -> None:
+    (lab / "build" / "lab3" / "gain.png").unlink()
+    code, out = eft("run", "lab3", "--list")
+    assert code == 0
+    rows = {
+        m.group(1): m.group(2)
+        for m in re.finditer(r"^│ ([a-z/_.-]+) +│ [a-z-]+ +│ ([a-z ]+)", out, re.M)
     }
-    assert _make(args, "-t", "report").returncode == 0
-
-    # a command's options live in runs.mk: only that command's branch re-runs
-    runs = pipe / "runs.mk"
-    runs.write_text(runs.read_text().replace("--f-max 2 ", "--f-max 3 "))
-    rerun = _steps(_make(args, "-n", "report").stdout)
-    assert {"commands/big", "check/big", "rehearse/big", "report"} <= rerun
-    assert not rerun & {"commands/small", "check/small", "rehearse/small", "identify/flow"}
+    assert rows["design/gain"].startswith("out of date")
+    assert rows["identify/valve"].startswith("up to date")
+    assert (
+        "would run [design/gain]: output build/lab3/gain.png is missing"
+        in eft("run", "lab3", "--dry-run")[1]
+    )
 
 
-def test_missing_step_is_retried_when_eftcli_changes(tmp_path: Path) -> None:
-    build, args = _pipeline(tmp_path)
-    source = tmp_path / "cli_module.py"  # stands for eftcli/cli/*.py and pyproject.toml
-    source.write_text("")
-    args = [*args, f"EFT_SOURCES={source}"]
-    for sub in (".stamps", "commands", "rehearse", "compensator"):
-        (build / sub).mkdir(parents=True)
-    assert _make(args, "-t", "report").returncode == 0
-    (build / ".stamps" / "header").write_text("missing\n")
-    (build / ".stamps" / "gain").write_text("ok\n")
-    _bump(build / "report.html", tmp_path)  # everything done, the report last
-    assert _make(args, "-q", "report").returncode == 0
+# -- the shipped pipelines, planned (nothing run) ---------------------------------------------
+def test_shipped_pipelines_plan_the_readme_command_lines(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(REPO)
+    code, out = eft("run", "sdof-cart", "--dry-run", "--build", "build/plan-test")
+    assert code == 0, out
+    assert (
+        "eft identify damping sample_data/sdof-cart/free_vibration.csv --weight 15.5 --fit-mass "
+        "--stiffness-from build/plan-test/stiffness.json" in out
+    )
+    assert (
+        "eft make-command sample_data/synthetic_record.at2 --config pipelines/sdof-cart/system.toml "
+        "--pga 0.2 --start 1 --end 21" in out
+    )
+    assert "17 of 17 steps would run" in out
+    assert not (REPO / "build" / "plan-test").exists()
+    code, out = eft("run", "one-story", "--dry-run", "--build", "build/plan-test")
+    assert code == 0 and "--pga 0.29" in out and "--weight 9.61 --fit-mass" in out
 
-    _bump(source, tmp_path)  # eftcli changed (e.g. a git pull added the command)
-    rerun = _steps(_make(args, "-n", "report").stdout)
-    assert rerun == {"export/header", "report"}  # the "ok" steps stay done
+
+def test_registry_lists_every_make_target() -> None:
+    code, out = eft("run", "--list")
+    assert code == 0
+    for target in targets():
+        assert re.search(rf"^│ {re.escape(target)} ", out, re.M), target
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            ("cutoff = 80", "cut-off = 80"),
+            r"\[identify.flow\] .*cut-off: not an option of this step",
+        ),
+        (("bilinear = true", "bilinear = 1"), r"bilinear is a flag: write bilinear = true"),
+        (("[check]", "[chek]"), r"unknown key or table 'chek'"),
+        (("[identify.valve]", "[identify.valves]"), r"unknown table \[identify.valves\]"),
+        (("area = 12.73", "out = 'x.csv'"), r"out: set by the pipeline itself"),
+        (("static-load = ", "static-loads = "), r"\[runs\] static-loads: unknown run"),
+        (('system = "system.toml"', 'system = "none.toml"'), r"system file none.toml .* not found"),
+    ],
+)
+def test_pipeline_file_errors_name_the_file_and_key(tmp_path, monkeypatch, edit, message) -> None:
+    pipe = tmp_path / "pipelines" / "bad"
+    pipe.mkdir(parents=True)
+    shutil.copy(CART / "system.toml", pipe)
+    (pipe / "pipeline.toml").write_text(_edit((CART / "pipeline.toml").read_text(), *edit))
+    monkeypatch.chdir(tmp_path)
+    code, out = eft("run", "bad", "--dry-run")
+    assert code == 2
+    lines = [ln for ln in out.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), out
+    assert re.search(message, out), out
+
+
+def test_missing_run_is_an_error_only_for_the_steps_that_need_it(tmp_path, monkeypatch) -> None:
+    pipe = tmp_path / "pipelines" / "norun"
+    pipe.mkdir(parents=True)
+    shutil.copy(CART / "system.toml", pipe)
+    text = re.sub(r"static-load = .*\n", "", (CART / "pipeline.toml").read_text())
+    (pipe / "pipeline.toml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    code, out = eft("run", "norun", "gain", "--dry-run")
+    assert code == 0 and "would run [design/gain]" in out
+    code, out = eft("run", "norun", "structure", "--dry-run")
+    assert code == 2 and "[runs] static-load is needed by step identify/stiffness" in out
+
+
+def test_unknown_step_and_pipeline() -> None:
+    code, out = eft("run", "sdof-cart", "valves", "--dry-run")
+    assert code == 2 and "no step 'valves'" in out and "structure" in out
+    code, out = eft("run", "no-such-pipeline")
+    assert code == 2 and "pipelines: " in out and "sdof-cart" in out
+
+
+# -- the Makefile is the lab's front door, and thin ----------------------------------------------
+def test_makefile_step_targets_are_one_eft_run_line_each() -> None:
+    text = (REPO / "Makefile").read_text()
+    recipes: dict[str, list[str]] = {}
+    current = None
+    for line in text.splitlines():
+        m = re.match(r"^([a-z][a-z-]*):", line)
+        if m:
+            current = m.group(1)
+            recipes[current] = []
+        elif line.startswith("\t") and current:
+            recipes[current].append(line.strip())
+        elif not line.strip():
+            current = None
+    for target in targets():
+        assert recipes[target] == [f"$(EFT) run $(PIPELINE) {target}"], target
+    assert recipes["demo"] == ["$(EFT) run $(PIPELINE)"]
+    for lines in recipes.values():
+        for line in lines:
+            assert "$$$$" not in line and not re.search(r"\b(for|if|then)\b", line), line
+    steps = re.search(r"^STEPS := (.*)$", text, re.M).group(1).split()
+    assert steps == list(targets())

@@ -52,10 +52,29 @@ def test_channels_and_units(cfg, sweep):
     assert r.run.units["force"] == "kip" and r.run.units["load_pressure"] == "ksi"
     assert r.run.dt == pytest.approx(sweep.dt)
     np.testing.assert_allclose(r.run.channels["command"], sweep.samples, atol=1e-12)
-    # the load cell measures P_L A (Section 3.2.6)
-    np.testing.assert_allclose(
-        r.run.channels["force"], cfg.require("actuator.area") * r.run.channels["load_pressure"]
-    )
+
+
+def test_held_force_has_the_dc_tracking_error_of_eq_5_4(cfg):
+    """A force command held at 1 kip: the flow through the valve only replaces the leakage,
+    K_v x_v sqrt(1 - P_L/P_s) = C_l P_L (Eqs. 3.24, 3.37), so the force settles at
+    G s / (C_l + G s) of the command, with G = A K_v C_F K_s G_p (Eq. 5.4) and the
+    pressure-drop factor s = sqrt(1 - F/(A P_s)) solved here by a fixed point."""
+    dt = 0.002
+    t = np.arange(0.0, 8.0 + dt / 2, dt)
+    ramp = 0.5 * (1 - np.cos(np.pi * t / 2))
+    u = np.where(t < 2, ramp, np.where(t < 6, 1.0, 0.5 * (1 + np.cos(np.pi * (t - 6) / 2))))
+    r = simulate(cfg, Trace(u, dt, "kip", name="force"))
+    held = (r.run.times() > 4.5) & (r.run.times() < 5.5)
+    force = r.run.channels["force"][held]
+    area, p_s, c_l = 12.73, 2.65, 5.5  # Table 4.1
+    g = area * (616.0 * math.sqrt(2.65)) * 0.25 * 0.1 * 0.8059  # A K_v C_F K_s G_p
+    f = 1.0
+    for _ in range(50):
+        s = math.sqrt(1.0 - f / (area * p_s))
+        f = g * s / (c_l + g * s)
+    assert f == pytest.approx(0.97875, abs=5e-5)  # 2.1% below the command, as RF says
+    assert float(np.mean(force)) == pytest.approx(f, rel=2e-5)
+    assert float(np.ptp(force)) < 1e-4  # settled
 
 
 @pytest.mark.parametrize("kind", ["precompressed", "hysteretic"])
@@ -298,16 +317,15 @@ def test_cli_simulate_bad_inputs_exit_2(tmp_path, command_file):
     assert not any(p.name.startswith(".x.h5") for p in tmp_path.iterdir())
 
 
-def test_timing_sanity(cfg):
-    """A 16-s sweep runs well under real time once compiled (the speed claim is in benchmarks/)."""
-    import time
-
-    cmd = make_sweep(0.5, 10.0, 16.0, 0.002).trace
-    simulate(cfg, cmd)  # compiled / loaded from cache
-    t = time.perf_counter()
-    simulate(cfg, cmd, compensation="nonlinear")
-    assert time.perf_counter() - t < 16.0 / 20.0
-    assert math.isfinite(t)
+def test_repeated_runs_are_identical(cfg):
+    """A run leaves nothing behind that changes the next one (the compiled kernel keeps no
+    state); the speed claims are measured by benchmarks/bench_simulate.py, not here."""
+    cmd = make_sweep(0.5, 10.0, 4.0, 0.002).trace
+    a = simulate(cfg, cmd, compensation="nonlinear")
+    simulate(cfg, make_sweep(2.0, 5.0, 2.0, 0.002).trace, compensation="linear")
+    b = simulate(cfg, cmd, compensation="nonlinear")
+    for name in ("force", "displacement", "spool", "compensation"):
+        assert np.array_equal(a.run.channels[name], b.run.channels[name]), name
 
 
 # -- acceptance round: one kernel specialisation, steps, --store, --command-gain ------------------

@@ -8,6 +8,7 @@ the result (JSON, or the Table A3.1 CSV for the flow curve).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import typer
@@ -38,29 +39,34 @@ DROP_NAN = typer.Option(
 )
 
 
-def _read(
-    path: Path,
-    time: str,
-    scale: list[str] | None,
-    drop_nan: bool,
-    need: dict[str, str],
-    optional: dict[str, str] | None = None,
-):
-    """Read a run with the channels ``need`` ({channel: unit the analysis expects}); the
-    units of the ``optional`` channels are checked when the file has them."""
-    from ..runs import parse_scale, read_run
+@dataclass(frozen=True)
+class RunOptions:
+    """How a command reads its lab runs: ``--time``, ``--scale``, ``--drop-nan``."""
 
-    run = read_run(
-        path,
-        time=time,
-        scale=parse_scale(scale or []),
-        drop_nan=drop_nan,
-        require=list(need),
-        units={**(optional or {}), **need},
-    )
-    for step in run.provenance.history:  # rows trimmed by --drop-nan, columns scaled
-        note(f"{path}: {step}")
-    return run
+    time: str = "time"
+    scale: tuple[str, ...] = ()
+    drop_nan: bool = False
+
+    def read(self, path: Path, need: dict[str, str], optional: dict[str, str] | None = None):
+        """Read a run with the channels ``need`` ({channel: unit the analysis expects}); the
+        units of the ``optional`` channels are checked when the file has them."""
+        from ..runs import parse_scale, read_run
+
+        run = read_run(
+            path,
+            time=self.time,
+            scale=parse_scale(list(self.scale)),
+            drop_nan=self.drop_nan,
+            require=list(need),
+            units={**(optional or {}), **need},
+        )
+        for step in run.provenance.history:  # rows trimmed by --drop-nan, columns scaled
+            note(f"{path}: {step}")
+        return run
+
+
+def _reading(time: str, scale: list[str] | None, drop_nan: bool) -> RunOptions:
+    return RunOptions(time, tuple(scale or ()), drop_nan)
 
 
 def _opt(value: float | None) -> float | str:
@@ -107,7 +113,7 @@ def valve(
         from ..config import load_system
 
         cfg = load_system(config)
-    run = _read(file, time, scale, drop_nan, {input: "V", output: "fraction"})
+    run = _reading(time, scale, drop_nan).read(file, {input: "V", output: "fraction"})
     r = identify_valve(
         run,
         input=input,
@@ -252,7 +258,8 @@ def flow(
         cl = cfg.require("actuator.leakage", "the flow with --pressure (Eq. 3.37)")
     spec = cfg.optional("servovalve.flow_gain") if cfg is not None else None
     need = {displacement: "in", spool: "fraction", **({pressure: "ksi"} if pressure else {})}
-    data = [_read(p, time, scale, drop_nan, need) for p in runs]
+    reading = _reading(time, scale, drop_nan)
+    data = [reading.read(p, need) for p in runs]
     r = identify_flow(
         data,
         [p.stem for p in runs],
@@ -481,7 +488,7 @@ def damping(
     motion = {displacement: "in", velocity: "in/s"}  # both used for the initial state
     compared = displacement if response == "displacement" else velocity
     need = {compared: motion.get(compared, ""), **({force_column: "kip"} if force_column else {})}
-    run = _read(file, time, scale, drop_nan, need, motion)
+    run = _reading(time, scale, drop_nan).read(file, need, motion)
     r = identify_damping(
         run,
         mass=mass,

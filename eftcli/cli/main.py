@@ -6,6 +6,7 @@ commands that need them, so ``eft --help`` starts fast.
 
 from __future__ import annotations
 
+import os
 import sys
 
 import typer
@@ -29,6 +30,9 @@ class EftGroup(TyperGroup):
     """
 
     def main(self, *args, standalone_mode: bool = True, **kwargs):  # type: ignore[no-untyped-def,override]
+        # The command line only writes figures to files: matplotlib's non-interactive Agg
+        # backend, whatever the environment asks for (the library never chooses one).
+        os.environ["MPLBACKEND"] = "Agg"
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
         try:
@@ -90,9 +94,9 @@ def _root(
 
 def _register() -> None:
     # Each module adds its commands to the root app; imports stay light (no scipy etc.).
-    from . import config, design, export, identify, records, report, simulate, store
+    from . import config, design, export, identify, records, report, run, simulate, store
 
-    for module in (config, records, identify, design, export, simulate, store, report):
+    for module in (config, records, identify, design, export, simulate, store, report, run):
         module.register(app)
 
 
