@@ -16,6 +16,10 @@ Newton-Raphson iteration in each step for the nonlinear springs (Section 2.1).
   structure whose velocity reverses within a step stops there when the driving force is
   below F_c.  Stick and slip events are resolved at the integration step.
 
+The spring, the friction and the integrator are compiled (:mod:`eftcli.sdof_kernel`, the
+one definition of the structure that the damping fit's integrator shares); numba is
+imported only when a response is computed or a spring evaluated.
+
 Units: kip, in, s; mass kip*s^2/in.
 """
 
@@ -31,8 +35,6 @@ from .data import Trace
 from .errors import ConvergenceError, OptionError
 
 _PURPOSE = "the expected structural response"
-_GAMMA = 0.5
-_BETA = 0.25
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,30 @@ class SpringModel:
         """True when the force depends on the displacement history."""
         return self.kind == "hysteretic"
 
+    def packed(self) -> tuple[int, float, float, float]:
+        """``(code, k, k2, breakpoint)``: the arguments of the compiled spring
+        (:func:`eftcli.sdof_kernel.spring_trial`; codes :data:`eftcli.sdof_kernel.SPRING_CODES`).
+
+        Raises
+        ------
+        OptionError
+            For a kind other than the three models.
+        """
+        from .sdof_kernel import SPRING_CODES
+
+        if self.kind not in SPRING_CODES:
+            raise OptionError(f"unknown spring model {self.kind!r}")
+        k, k2, xb = float(self.stiffness), float(self.stiffness_2), float(self.breakpoint)
+        return SPRING_CODES[self.kind], k, k2, xb
+
+    def _path(self, x: np.ndarray, xc: float, zc: float) -> tuple[np.ndarray, np.ndarray]:
+        from .sdof_kernel import spring_path
+
+        x = np.ascontiguousarray(x, dtype=float)
+        force, tangent = np.empty_like(x), np.empty_like(x)
+        spring_path(x, *self.packed(), float(xc), float(zc), force, tangent)
+        return force, tangent
+
     def trial(
         self, x: float, x_committed: float = 0.0, f_committed: float = 0.0
     ) -> tuple[float, float]:
@@ -73,42 +99,24 @@ class SpringModel:
             Trial displacement, in.
         x_committed, f_committed : float
             Displacement (in) and restoring force (kip) of the last committed state; used
-            only by the hysteretic spring (the elastic springs ignore them).
+            only by the hysteretic spring (the elastic springs ignore them), whose committed
+            elastic-perfectly-plastic part is ``z_c = (f_c - k2 x_c) / (k - k2)``.
 
         Returns
         -------
         (force, tangent) : tuple of float
             kip and kip/in.
         """
-        k, k2, d = self.stiffness, self.stiffness_2, self.breakpoint
-        if self.kind == "linear":
-            return k * x, k
-        if self.kind == "precompressed":
-            # Section 4.4: f = k x within the precompression, k d + k2 (|x| - d) beyond.
-            if abs(x) <= d:
-                return k * x, k
-            return math.copysign(k * d + k2 * (abs(x) - d), x), k2
-        # Bilinear kinematic hardening: elastic predictor, clipped to the two bounds
-        # f = k2 x +- (k - k2) x_y.
-        f = f_committed + k * (x - x_committed)
-        upper = k2 * x + (k - k2) * d
-        lower = k2 * x - (k - k2) * d
-        if f > upper:
-            return upper, k2
-        if f < lower:
-            return lower, k2
-        return f, k
+        k, k2 = self.stiffness, self.stiffness_2
+        zc = 0.0
+        if self.is_hysteretic and k != k2:
+            zc = (f_committed - k2 * x_committed) / (k - k2)
+        force, tangent = self._path(np.array([x], dtype=float), x_committed, zc)
+        return float(force[0]), float(tangent[0])
 
     def series(self, displacement: np.ndarray) -> np.ndarray:
         """Restoring force, kip, along a displacement history (in) starting from rest."""
-        x = np.asarray(displacement, dtype=float)
-        out = np.empty_like(x)
-        xc, fc = 0.0, 0.0
-        for i, xi in enumerate(x):
-            fc, _ = self.trial(float(xi), xc, fc)
-            xc = float(xi)
-            out[i] = fc
-        return out
+        return self._path(displacement, 0.0, 0.0)[0]
 
 
 def spring_force(cfg: SystemConfig) -> SpringModel:
@@ -224,78 +232,36 @@ def expected_response(
         raise OptionError(f"{force.provenance.source}: effective force has no samples")
     if not np.all(np.isfinite(p)):
         raise OptionError(f"{force.provenance.source}: effective force has non-finite samples")
-    h = force.dt / substeps
-    a1 = 1.0 / (_BETA * h * h)
-    a2 = 1.0 / (_BETA * h)
-    a3 = 1.0 / (2.0 * _BETA) - 1.0
-    b1 = _GAMMA / (_BETA * h)
-    b2 = 1.0 - _GAMMA / _BETA
-    b3 = h * (1.0 - _GAMMA / (2.0 * _BETA))
-    k_dyn = m * a1 + c * b1
     scale = max(
         float(np.max(np.abs(p))),
         f_c,
         spring.stiffness * max(abs(initial_displacement), 1e-3),
         c * abs(initial_velocity),
     )
-    tol = tolerance * scale
+    from .sdof_kernel import OK, newmark_response
 
-    xs, vs, accs, fss, ffs = (np.empty(n) for _ in range(5))
-    x, v = float(initial_displacement), float(initial_velocity)
-    fs, _ = spring.trial(x, 0.0, 0.0)  # initial offset reached monotonically from rest
-    stuck = False
-    if v == 0.0 and f_c > 0.0 and abs(p[0] - fs) <= f_c:
-        stuck, ff, acc = True, p[0] - fs, 0.0
-    else:
-        direction = math.copysign(1.0, v) if v != 0.0 else math.copysign(1.0, p[0] - fs)
-        ff = direction * f_c
-        acc = (p[0] - c * v - fs - ff) / m
-    xs[0], vs[0], accs[0], fss[0], ffs[0] = x, v, acc, fs, ff
-
-    def slide(x_n: float, v_n: float, a_n: float, f_n: float, p_next: float, fric: float, t: float):
-        """One Newmark step with a fixed friction force; returns x, v, a, f_s."""
-        x_new, f_new = x_n + h * v_n, f_n
-        for _ in range(max_iterations):
-            f_new, k_t = spring.trial(x_new, x_n, f_n)
-            a_new = a1 * (x_new - x_n) - a2 * v_n - a3 * a_n
-            v_new = b1 * (x_new - x_n) + b2 * v_n + b3 * a_n
-            r = p_next - fric - m * a_new - c * v_new - f_new
-            if abs(r) <= tol:
-                return x_new, v_new, a_new, f_new
-            x_new += r / (k_dyn + k_t)
+    out = np.empty((5, n))
+    status, where, residual = newmark_response(
+        float(m),
+        float(c),
+        float(f_c),
+        *spring.packed(),
+        float(initial_displacement),
+        float(initial_velocity),
+        np.array(p, dtype=float),  # a writable copy: one compiled specialisation
+        float(force.dt),
+        int(substeps),
+        tolerance * scale,
+        int(max_iterations),
+        out,
+    )
+    if status != OK:
+        t = force.t0 + where * force.dt
         raise ConvergenceError(
             f"{force.provenance.source}: Newton-Raphson did not converge in {max_iterations} "
-            f"iterations at t = {t:.4g} s (unbalanced force {abs(r):.3g} kip)"
+            f"iterations at t = {t:.4g} s (unbalanced force {abs(residual):.3g} kip)"
         )
-
-    for i in range(1, n):
-        for j in range(1, substeps + 1):
-            p_next = p[i - 1] + (p[i] - p[i - 1]) * j / substeps
-            t_now = force.t0 + (i - 1 + j / substeps) * force.dt
-            if stuck:
-                drive = p_next - fs
-                if abs(drive) <= f_c:
-                    ff, acc, v = drive, 0.0, 0.0
-                    continue
-                stuck = False
-                ff = math.copysign(f_c, drive)
-                x, v, acc, fs = slide(x, 0.0, 0.0, fs, p_next, ff, t_now)
-                continue
-            direction = math.copysign(1.0, v) if v != 0.0 else math.copysign(1.0, ff or 1.0)
-            fric = direction * f_c
-            xn, vn, an, fsn = slide(x, v, acc, fs, p_next, fric, t_now)
-            if f_c > 0.0 and vn * direction <= 0.0:
-                # The velocity reversed within the step: it passed through rest.  Stick when the
-                # driving force there is below the friction (Fig. 3.8); else slide back.
-                f_stop, _ = spring.trial(xn, x, fs)
-                if abs(p_next - f_stop) <= f_c:
-                    x, fs, v, acc, ff, stuck = xn, f_stop, 0.0, 0.0, p_next - f_stop, True
-                    continue
-                fric = -fric
-                xn, vn, an, fsn = slide(x, v, acc, fs, p_next, fric, t_now)
-            x, v, acc, fs, ff = xn, vn, an, fsn, fric
-        xs[i], vs[i], accs[i], fss[i], ffs[i] = x, v, acc, fs, ff
-
+    xs, vs, accs, fss, ffs = out
     arrays = [xs, vs, accs, fss, ffs]
     for a in arrays:
         a.setflags(write=False)

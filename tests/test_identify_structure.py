@@ -90,24 +90,6 @@ def test_integrator_matches_the_exact_solution(free_run):
     assert xs[-1] == pytest.approx(x[-1], abs=5e-5)  # same final rest position (sticking)
 
 
-def test_integrator_spring_models_match_response_spring_force():
-    response = pytest.importorskip("eftcli.response")
-    from eftcli.identify._kernel import spring
-
-    path = np.concatenate(
-        [np.linspace(0, 2.0, 50), np.linspace(2.0, -1.5, 80), np.linspace(-1.5, 1, 40)]
-    )
-    for kind, code in (("precompressed", 1), ("hysteretic", 2)):
-        model = response.SpringModel(kind, 3.96, 2.0, 1.0)
-        ref = model.series(path)
-        xc, fcm, out = 0.0, 0.0, []
-        for xi in path:
-            fcm = spring(float(xi), code, 3.96, 2.0, 1.0, xc, fcm)
-            xc = float(xi)
-            out.append(fcm)
-        np.testing.assert_allclose(out, ref, atol=1e-12)
-
-
 @pytest.mark.parametrize("response", ["displacement", "velocity"])
 def test_damping_and_friction_from_exact_free_vibration_with_noise(free_run, response):
     x, v, dt = free_run

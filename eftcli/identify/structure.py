@@ -200,19 +200,16 @@ def identify_stiffness(
 
 # -- damping and friction ---------------------------------------------------------------
 
-_SPRING_CODES = {"linear": 0, "precompressed": 1, "hysteretic": 2}
 
+def _as_spring(spring: Any) -> Any:
+    """The :class:`eftcli.response.SpringModel` of ``spring`` (a model or a linear stiffness,
+    kip/in)."""
+    from ..response import SpringModel
 
-def _spring_params(spring: Any) -> tuple[int, float, float, float]:
-    """``(code, k, k2, breakpoint)`` from a :class:`eftcli.response.SpringModel` or a stiffness."""
     if isinstance(spring, int | float):
         k = float(spring)
-        return 0, k, k, math.inf
-    kind = spring.kind
-    if kind not in _SPRING_CODES:
-        raise OptionError(f"unknown spring model {kind!r}")
-    bp = spring.breakpoint if math.isfinite(spring.breakpoint) else 1e300
-    return _SPRING_CODES[kind], float(spring.stiffness), float(spring.stiffness_2), float(bp)
+        return SpringModel("linear", k, k, math.inf)
+    return spring
 
 
 def noise_rms(y: np.ndarray) -> float:
@@ -248,6 +245,9 @@ def simulate_sdof(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Displacement (in) and velocity (in/s) of Eq. (3.38) with sticking friction.
 
+    Velocity Verlet with the zero-velocity crossings located within the step
+    (:func:`eftcli.sdof_kernel.verlet_response`).
+
     Parameters
     ----------
     mass : float
@@ -267,20 +267,16 @@ def simulate_sdof(
     substeps : int
         Integration steps per sample.
     """
-    from ._kernel import sdof_response
+    from ..sdof_kernel import verlet_response
 
-    code, k, k2, bp = _spring_params(spring)
-    p = np.ascontiguousarray(force, dtype=float)
+    p = np.array(force, dtype=float)  # a writable copy: one compiled specialisation
     xs = np.empty(p.size)
     vs = np.empty(p.size)
-    sdof_response(
+    verlet_response(
         float(mass),
         float(damping),
         float(friction),
-        code,
-        k,
-        k2,
-        bp,
+        *_as_spring(spring).packed(),
         float(initial_displacement),
         float(initial_velocity),
         p,
@@ -520,7 +516,8 @@ def identify_damping(
         raise OptionError(f"mass {mass!r}: must be positive (kip*s^2/in)")
     if substeps < 1:
         raise OptionError(f"--substeps {substeps}: must be at least 1")
-    code, k, k2, bp = _spring_params(spring)
+    model = _as_spring(spring)
+    _, k, k2, bp = model.packed()
     if not (k > 0 and math.isfinite(k)):
         raise OptionError(f"--stiffness {k!r}: must be positive (kip/in)")
     src = run.provenance.source
@@ -658,7 +655,7 @@ def identify_damping(
         ci["mass"] = interval(m, gm)
         ci["natural_frequency_hz"] = interval(fn, gw)
     ci = {key: [float(a) if math.isfinite(a) else None for a in v] for key, v in ci.items()}
-    kind = next(name for name, cd in _SPRING_CODES.items() if cd == code)
+    linear = model.kind == "linear"
     return DampingResult(
         damping_ratio=zeta,
         damping_coefficient=c,
@@ -673,14 +670,14 @@ def identify_damping(
         response=response,
         fit_mass=fit_mass,
         force_input=force,
-        spring=kind,
+        spring=model.kind,
         evaluations=int(sol.nfev),
         fit_duration=float((n - 1) * dt),
         time=run.times()[:n],
         measured=y,
         fitted=fitted,
-        stiffness_2=None if code == 0 else k2,
-        breakpoint=None if code == 0 else bp,
+        stiffness_2=None if linear else k2,
+        breakpoint=None if linear else bp,
         noise_rms=noise_rms(y),
     )
 

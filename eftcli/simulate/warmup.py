@@ -7,12 +7,49 @@ The kernel has two specialisations, compiled only when first needed: force contr
 structure (``eft simulate``, with the DSP compensation) and the other control modes and
 loads (``eft synth``); this compiles both, and the DSP routine used on its own
 (:func:`eftcli.simulate.dsp.compensation_series`) and the spring of the static-load
-experiment.  Run: ``python -m eftcli.simulate.warmup``.
+experiment.  It also compiles the structure's own kernels (:mod:`eftcli.sdof_kernel`): the
+expected response (``eft check``, ``eft simulate``), the damping fit's integrator and the
+spring (:func:`warm_up_structure`).  Run: ``python -m eftcli.simulate.warmup``.
 """
 
 from __future__ import annotations
 
 import time
+
+
+def warm_up_structure() -> float:
+    """Compile the structure's kernels (expected response, damping-fit integrator, spring) by
+    running each once on a tiny input; return the seconds taken.
+
+    Each kernel has one specialisation (every spring model, and read-only inputs, run the
+    same one), so one call each compiles all that a later run needs.
+    """
+    import numpy as np
+
+    from ..config import from_dict
+    from ..data import Trace
+    from ..identify.structure import simulate_sdof
+    from ..response import expected_response, spring_force
+
+    cfg = from_dict(
+        {
+            "structure": {
+                "mass": 0.04,
+                "stiffness": 3.96,
+                "damping": 0.024,
+                "friction": 0.006,
+                "stiffness_2": 2.0,
+                "precompression": 1.0,
+            }
+        }
+    )
+    force = np.sin(np.arange(50) * 0.1)
+    t0 = time.perf_counter()
+    expected_response(cfg, Trace(force, 0.002, "kip", name="force"))
+    spring = spring_force(cfg)
+    simulate_sdof(mass=0.04, damping=0.024, friction=0.006, spring=spring, force=force, dt=0.002)
+    spring.series(force)
+    return time.perf_counter() - t0
 
 
 def warm_up() -> float:
@@ -63,8 +100,9 @@ def warm_up() -> float:
     dsp = DspParams.from_config(cfg, None, "linear")
     compensation_series(dsp, t, t, t, t)
     spring_series(PlantParams.from_config(cfg).packed(), t)  # eft synth static-load
+    warm_up_structure()
     return time.perf_counter() - t0
 
 
 if __name__ == "__main__":
-    print(f"simulator kernels compiled and cached in {warm_up():.1f} s")
+    print(f"simulator and structure kernels compiled and cached in {warm_up():.1f} s")
