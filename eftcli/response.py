@@ -39,7 +39,8 @@ _PURPOSE = "the expected structural response"
 
 @dataclass(frozen=True)
 class SpringModel:
-    """Restoring force f_s(x) of the structure.
+    """Restoring force f_s(x) of the structure, evaluated by the compiled spring
+    (:func:`eftcli.sdof_kernel.spring_trial`, numba imported on the first evaluation).
 
     Attributes
     ----------
@@ -83,7 +84,7 @@ class SpringModel:
     def _path(self, x: np.ndarray, xc: float, zc: float) -> tuple[np.ndarray, np.ndarray]:
         from .sdof_kernel import spring_path
 
-        x = np.ascontiguousarray(x, dtype=float)
+        x = np.array(x, dtype=float)  # a writable copy: one compiled specialisation
         force, tangent = np.empty_like(x), np.empty_like(x)
         spring_path(x, *self.packed(), float(xc), float(zc), force, tangent)
         return force, tangent

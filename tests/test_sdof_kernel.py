@@ -168,6 +168,9 @@ def test_read_only_inputs_reuse_the_compiled_kernels():
     simulate_sdof(mass=M, damping=C, friction=0.01, spring=K, force=p, dt=0.01)
     expected_response(_cfg("linear", 0.0), Trace(np.array(p), 0.01, "kip"))
     simulate_sdof(mass=M, damping=C, friction=0.0, spring=4, force=np.array(p), dt=0.01)
+    SpringModel("hysteretic", K, 0.5, 0.3).series(p)
+    SpringModel("linear", K, K, math.inf).trial(0.1)
+    assert len(sdof_kernel.spring_path.signatures) == 1
     assert len(sdof_kernel.newmark_response.signatures) == 1
     assert len(sdof_kernel.verlet_response.signatures) == 1
 
