@@ -137,7 +137,7 @@ def startup() -> None:
         print(
             f"fresh process, first El Centro response, {name}: "
             f"{min(d['first_response'] for d in rs):.2f} s best of {len(rs)} (each: {each} s; "
-            "imports of numba and the kernel included, record and command excluded)"
+            "the integrator's imports included - numba's for the compiled one -; record and command excluded)"
         )
 
 
