@@ -24,13 +24,12 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from typing import Any
 
 from .constants import G
 from .errors import ConfigError, MissingKeyError
-from .fileio import check_input, sha256_file
+from .fileio import check_input, read_toml, sha256_file
 from .results import Result, quantity
 
 
@@ -575,13 +574,7 @@ def load_system(path: str | os.PathLike[str]) -> SystemConfig:
         If the TOML is malformed (with line and column) or a value is invalid.
     """
     p = check_input(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file") from None
-    return from_dict(data, str(p), sha256_file(p))
+    return from_dict(read_toml(p), str(p), sha256_file(p))
 
 
 #: Keys each later step needs, for `eft config check` (step -> keys).

@@ -49,6 +49,29 @@ def read_text(path: str | os.PathLike[str]) -> str:
         return data.decode("latin-1")
 
 
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a TOML input file (the system file, a pipeline file).
+
+    Raises
+    ------
+    InputFileError
+        If the file is missing or unreadable.
+    ConfigError
+        If it is not UTF-8 or not valid TOML (the message gives the line and column).
+    """
+    import tomllib
+
+    from .errors import ConfigError
+
+    p = check_input(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+
+
 def sha256_file(path: str | os.PathLike[str]) -> str:
     """Return the hexadecimal SHA-256 digest of a file's bytes."""
     h = hashlib.sha256()

@@ -329,3 +329,38 @@ def test_makefile_step_targets_are_one_eft_run_line_each() -> None:
             assert "$$$$" not in line and not re.search(r"\b(for|if|then)\b", line), line
     steps = re.search(r"^STEPS := (.*)$", text, re.M).group(1).split()
     assert steps == list(targets())
+
+
+def test_a_new_step_is_one_declaration(lab: Path) -> None:
+    """A step added to the registry (as the post-test steps will be) runs, is recorded and
+    is up to date on the next run, with its options read from its own pipeline table."""
+    from eftcli.pipeline import registry
+    from eftcli.pipeline.registry import COMMAND_FILE, OPTIONS, Import, Out, Step
+
+    step = registry.register(
+        Step(
+            "inspect/{item}",
+            target="inspect",
+            title="Look at each command file again",
+            command=("show",),
+            args=(COMMAND_FILE, OPTIONS, "--plot", Out("inspect/{item}.png"), "--force"),
+            options="inspect",
+            each="commands",
+            record=Import((Out("inspect/{item}.png"),)),
+        )
+    )
+    try:
+        toml = lab / "pipelines" / "lab3" / "pipeline.toml"
+        toml.write_text(toml.read_text() + "\n[inspect]\nno-such-option = 1\n")
+        code, out = eft("run", "lab3", "inspect")
+        assert code == 2 and "[inspect] (eft show): no-such-option: not an option" in out
+        toml.write_text(toml.read_text().replace("[inspect]\nno-such-option = 1\n", ""))
+        code, out = eft("run", "lab3", "inspect")
+        assert code == 0, out
+        assert ran(out) == {"inspect/record", "inspect/sweep"}  # the commands are up to date
+        v = store.read_version(lab / "build/lab3/campaign.h5", "inspect/sweep")
+        assert v.command_line.startswith("eft show build/lab3/commands/sweep.txt --plot")
+        assert [i.path for i in v.inputs] == ["build/lab3/commands/sweep.txt"]
+        assert ran(eft("run", "lab3", "inspect")[1]) == set()
+    finally:
+        registry.STEPS.remove(step)

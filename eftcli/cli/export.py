@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from ..limits import OFFSET_AVERAGING_TIME, SIGNAL_RANGE
+from ..units import convert
 from .common import CONFIG, FORCE, STORE, command_line, note, print_table
 
 
@@ -35,10 +36,10 @@ def header(
         f"DSP header {out}",
         [
             ("MAXPTS (flow-table points)", res.npts, "-"),
-            ("DT (sample period)", res.sample_period * 1e3, "ms"),
+            ("DT (sample period)", convert(res.sample_period, "s", "ms"), "ms"),
             ("V_SENS (velocity sensitivity)", res.velocity_sensitivity, "V/(in/s)"),
-            ("Tl_DEF", res.tl_def * 1e3, "ms"),
-            ("Tl = Tl_DEF/(1-ALPHA) = T_ld", res.lead_time * 1e3, "ms"),
+            ("Tl_DEF", convert(res.tl_def, "s", "ms"), "ms"),
+            ("Tl = Tl_DEF/(1-ALPHA) = T_ld", convert(res.lead_time, "s", "ms"), "ms"),
         ],
     )
     note(f"wrote {out}")
@@ -129,8 +130,8 @@ def compensator(
         [
             ("mode", res.mode, ""),
             ("beyond the table", res.beyond, ""),
-            ("lead time T_ld", res.lead_time * 1e3, "ms"),
-            ("sample period", res.sample_period * 1e3, "ms"),
+            ("lead time T_ld", convert(res.lead_time, "s", "ms"), "ms"),
+            ("sample period", convert(res.sample_period, "s", "ms"), "ms"),
             ("c_cur", c_cur, "-"),
             ("c_in", c_in, "-"),
             ("c_out", c_out, "-"),

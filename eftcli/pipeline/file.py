@@ -36,7 +36,6 @@ commands when the command lines are made (:mod:`eftcli.pipeline.plan`).
 from __future__ import annotations
 
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -164,16 +163,10 @@ def load_pipeline(path: str | os.PathLike[str]) -> Pipeline:
         Invalid TOML (with line and column), an unknown table or ``[runs]`` key, or a value
         of the wrong kind; the message names the file and the key.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputFileError(f"{p}: pipeline file not found")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file") from None
-    p = Path(os.path.abspath(p))
+    from ..fileio import read_toml
+
+    data = read_toml(path)
+    p = Path(os.path.abspath(path))
     name = p.parent.name
     where = str(path)
     if not isinstance(data.get("system"), str):

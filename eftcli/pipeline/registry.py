@@ -380,30 +380,30 @@ register(
 # Commands: an entry of [commands] with a `record` is a ground-motion command, one
 # without a sinesweep (Section 4.6); both write the Appendix 5 format.
 _COMMAND_OUTPUTS = ("--out", Out("commands/{item}.txt"), "--plot", Out("commands/{item}.png"))
+_COMMAND_STEP = {
+    "target": "commands",
+    "options": "commands.{item}",
+    "each": "commands",
+    "record": Import((Out("commands/{item}.txt"),)),
+}
 register(
     Step(
         "commands/{item}",
-        target="commands",
         title="Effective-force commands: a ground-motion record (Eq. 1.2, Appendix 5)",
         command=("make-command",),
         args=(Entry("record"), OPTIONS, *_COMMAND_OUTPUTS, "--force"),
-        options="commands.{item}",
-        each="commands",
         when="record",
-        record=Import((Out("commands/{item}.txt"),)),
+        **_COMMAND_STEP,
     )
 )
 register(
     Step(
         "commands/{item}",
-        target="commands",
         title="Effective-force commands: a sinesweep (Section 4.6, Appendix 5)",
         command=("make-sweep",),
         args=(OPTIONS, *_COMMAND_OUTPUTS, "--force"),
-        options="commands.{item}",
-        each="commands",
         when="!record",
-        record=Import((Out("commands/{item}.txt"),)),
+        **_COMMAND_STEP,
     )
 )
 # "Match Test and Equipment Capacity": exit 1 (a limit exceeded) stops what is downstream.
@@ -529,6 +529,8 @@ register(
 
 
 __all__ = [
+    "COMMAND_FILE",
+    "FLOW_TABLE",
     "OPTIONS",
     "STEPS",
     "STORE",
