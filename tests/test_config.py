@@ -135,3 +135,25 @@ def test_consistency_of_valve_gain():
     assert consistency(ok) == []
     off = from_dict({"servovalve": {"gain": 0.5, "lvdt_gain": 90.91, "max_stroke": 0.11}})
     assert "imply" in consistency(off)[0]
+
+
+def test_system_record_round_trips_through_the_campaign_store(tmp_path, sdof_system):
+    from typer.testing import CliRunner
+
+    from eftcli.cli.main import app
+    from eftcli.config import SystemRecord
+    from eftcli.store import read_version
+
+    camp = tmp_path / "campaign.h5"
+    res = CliRunner().invoke(app, ["config", "check", str(sdof_system), "--store", str(camp)])
+    assert res.exit_code == 0, res.output
+    v = read_version(camp, "system")
+    assert v.inputs[0].path == str(sdof_system)
+    assert v.units["structure.mass"] == "kip*s^2/in" and v.units["natural_frequency_hz"] == "Hz"
+    assert v.result["structure.weight"] == 15.5  # given
+    assert v.result["structure.mass"] == pytest.approx(15.5 / 386.1)  # derived: m = W/g
+    assert "structure.mass" in v.result["derived_keys"]
+    assert "structure.weight" not in v.result["derived_keys"]
+    back = SystemRecord.from_version(v)
+    assert back == load_system(sdof_system).record()
+    assert back.natural_frequency_hz == pytest.approx(1.5807, abs=1e-4)  # README: f_n

@@ -284,3 +284,36 @@ def test_spring_model_from_options_and_system_file():
         spring_model(stiffness=3.9, stiffness_2=2, precompression=1.0, yield_displacement=1.0)
     with pytest.raises(OptionError, match="--precompression -1.0: must be positive"):
         spring_model(stiffness=3.9, stiffness_2=2, precompression=-1.0)
+
+
+def test_damping_result_units_follow_the_compared_response():
+    from eftcli.identify.structure import DampingResult
+
+    kw = dict(
+        damping_ratio=0.03,
+        damping_coefficient=0.024,
+        friction=0.006,
+        mass=0.04,
+        stiffness=3.96,
+        stiffness_2=None,
+        breakpoint=None,
+        natural_frequency_hz=1.58,
+        initial_displacement=-0.69,
+        initial_velocity=0.0,
+        rms_error=0.01,
+        noise_rms=0.01,
+        confidence_95={"friction": [0.005, 0.007]},
+        fit_mass=False,
+        force_input=None,
+        spring="linear",
+        evaluations=10,
+        fit_duration=10.0,
+    )
+    assert DampingResult(response="velocity", **kw).to_record().units["rms_error"] == "in/s"
+    d = DampingResult(response="displacement", **kw)
+    rec = d.to_record()
+    assert rec.units["noise_rms"] == "in" and rec.units["weight"] == "kip"
+    assert d.weight == pytest.approx(15.444, abs=1e-3)  # W = m g = 0.04 x 386.1
+    back = DampingResult.from_dict(rec.result)  # derived values come back as recorded
+    assert back.weight == d.weight and back.confidence_95 == {"friction": [0.005, 0.007]}
+    assert back.measured is None and back.residual_to_noise is None

@@ -56,9 +56,12 @@ def test_h5_root_attributes_and_summary(camp: Path, tmp_path: Path) -> None:
         f.attrs["summary"] = json.dumps({"peak_spool": 0.55, "rms_tracking_error": 0.08})
         f.attrs["settings"] = json.dumps({"compensation": "nonlinear"})
         f.attrs["dt"] = 0.1
+        f.attrs["dt_units"] = "s"  # the unit of the attribute dt
+        f.attrs["label_units"] = "kip"  # no attribute label: not a unit of anything
     import_files(camp, "rehearse/x", [h5], units={"peak_spool": "fraction"})
     v = store.read_version(camp, "rehearse/x")
     assert v.result["peak_spool"] == 0.55 and v.units["peak_spool"] == "fraction"
+    assert v.units["dt"] == "s" and "label" not in v.units
     assert v.result["settings"] == {"compensation": "nonlinear"} and v.result["dt"] == 0.1
     assert set(v.tables["result"]) == {"time", "force"}
 

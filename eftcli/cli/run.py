@@ -1,11 +1,11 @@
 """``eft run``: run a pipeline's steps that are out of date, in one process.
 
-The steps, their command lines and whether each is up to date come from
-:mod:`eftcli.pipeline`; this module runs the commands themselves in-process (the same
-``eft`` command a shell would run, without starting a new interpreter for each), records
-the steps that do not record themselves, and stops what is downstream of a step that
-fails - a capacity check that exceeds a limit (exit 1) or bad input (exit 2) - removing
-the outputs of those downstream steps so that none of them can be mistaken for current.
+The steps, their command lines, whether each is up to date and what a failure stops come
+from :mod:`eftcli.pipeline` (:func:`eftcli.pipeline.run.run_plan`); this module gives it
+the commands' options (:func:`signature`, read from the commands themselves) and runs each
+command in this process (:func:`invoke`: the same ``eft`` command a shell would run,
+without starting a new interpreter for each), capturing each one's output when several
+run at once.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 import typer
 
 from .common import note, print_table
-from .exit_codes import EXIT_LIMIT, EXIT_OK
+from .exit_codes import EXIT_OK
 
 # -- the commands, introspected ----------------------------------------------------------
 _GROUP: Any = None
@@ -179,68 +179,32 @@ def run(
 
     p = plan(pipe, signature, build=build, cwd=cwd)
     tasks = p.select(steps or ())
-    store = p.build / "campaign.h5"
     if list_steps or dry_run:
-        _show(p, tasks, store, cwd, listing=list_steps, rerun=rerun, named=steps or ())
+        _show(p, tasks, cwd, listing=list_steps, rerun=rerun, named=steps or ())
         return
-    code = _Runner(p, tasks, store, cwd, jobs=jobs, rerun=rerun, named=steps or ()).run()
+    code = _run(p, tasks, cwd, jobs=jobs, rerun=rerun, named=steps or ())
     if code != EXIT_OK:
         raise typer.Exit(code)
 
 
-def _current(store: Path) -> dict[str, Any]:
-    """The current version of each recorded step (metadata only)."""
-    if not store.is_file():
-        return {}
-    from ..store import list_versions
-
-    return {v.step: v for v in list_versions(store) if v.current}
-
-
-def _forced(task: Any, rerun: bool, named: Sequence[str]) -> bool:
-    return rerun and (not named or any(n in (task.name, task.target) for n in named))
-
-
 def _show(
-    p: Any,
-    tasks: list[Any],
-    store: Path,
-    cwd: Path,
-    *,
-    listing: bool,
-    rerun: bool,
-    named: Sequence[str],
+    p: Any, tasks: list[Any], cwd: Path, *, listing: bool, rerun: bool, named: Sequence[str]
 ) -> None:
     """``--dry-run`` and ``--list``: each step's status and, for a dry run, its command."""
-    from ..pipeline.plan import freshness
+    from ..pipeline.run import current_versions, dry_run
 
-    versions = _current(store)
-    will: dict[str, str] = {}
-    rows = []
-    for t in tasks:
-        why = (
-            "asked to re-run"
-            if _forced(t, rerun, named)
-            else freshness(t, versions.get(t.name), store, cwd)
-        )
-        if not why and not t.step.recorded and any(d in will for d in t.deps):
-            why = "steps before it run (the campaign file changes)"
-        if not why:
-            ups = [d for d in t.reads if d in will]
-            if ups:
-                why = f"it reads the output of {', '.join(ups)}, which runs first (if that changes)"
-        if why:
-            will[t.name] = why
-        v = versions.get(t.name)
-        rows.append(
+    will = dry_run(p, tasks, cwd=cwd, rerun=rerun, named=named)
+    if listing:
+        versions = current_versions(p.build / "campaign.h5")
+        rows = [
             (
                 t.name,
                 t.target,
-                "out of date: " + why if why else "up to date",
-                v.created_utc if v else "-",
+                "out of date: " + will[t.name] if t.name in will else "up to date",
+                versions[t.name].created_utc if t.name in versions else "-",
             )
-        )
-    if listing:
+            for t in tasks
+        ]
         print_table(
             f"{p.pipeline.name}: {len(tasks)} steps ({p.store})",
             rows,
@@ -293,177 +257,55 @@ def _sample_data(pipe: Any, cwd: Path) -> None:
             raise typer.Exit(code)
 
 
-class _Runner:
-    """Runs the out-of-date tasks of a plan (one at a time, or ``jobs`` at once)."""
+def _execute(task: Any) -> tuple[int, None]:
+    """Run a task's command in this process, its output going where ours goes."""
+    return invoke(task.args), None
 
-    def __init__(
-        self,
-        plan: Any,
-        tasks: list[Any],
-        store: Path,
-        cwd: Path,
-        *,
-        jobs: int,
-        rerun: bool,
-        named: Sequence[str],
-    ) -> None:
-        self.plan = plan
-        self.tasks = tasks
-        self.store = store
-        self.cwd = cwd
-        self.jobs = jobs
-        self.rerun = rerun
-        self.named = named
-        self.versions = _current(store)
-        self.state: dict[str, str] = {}  # name -> ran | fresh | failed | skipped
-        self.codes: dict[str, int] = {}
 
-    # -- one task ---------------------------------------------------------------------------
-    def _why(self, task: Any) -> str:
-        from ..pipeline.plan import freshness
+def _parallel(jobs: int):  # -> contextmanager yielding an Execute
+    """Run commands from ``jobs`` threads, each capturing its command's output for itself."""
+    import contextlib
 
-        if _forced(task, self.rerun, self.named):
-            return "asked to re-run"
-        return freshness(task, self.versions.get(task.name), self.store, self.cwd)
-
-    def _execute(self, task: Any) -> int:
-        """Run one task's command and record it when the runner records it."""
-        for out in task.outputs:
-            (self.cwd / out).parent.mkdir(parents=True, exist_ok=True)
-        code = invoke(task.args)
-        if code == EXIT_OK and task.imports:
-            from ..store_import import import_files
-
-            spec = task.step.record
-            import_files(
-                self.store,
-                task.name,
-                task.imports,
-                inputs=task.inputs,
-                units=spec.units() if spec.units else None,
-                command_line=task.command_line,
-                max_rows=spec.max_rows,
-            )
-        return code
-
-    def _blocked_by(self, task: Any) -> str | None:
-        return next((d for d in task.deps if self.state.get(d) in ("failed", "skipped")), None)
-
-    def _finish(self, task: Any, code: int) -> None:
-        self.codes[task.name] = code
-        if code == EXIT_OK:
-            self.state[task.name] = "ran"
-            return
-        self.state[task.name] = "failed"
-        downstream = self.plan.downstream(task.name)
-        removed = []
-        for t in downstream:
-            for out in t.outputs:
-                p = self.cwd / out
-                if p.is_file():
-                    p.unlink()
-                    removed.append(out)
-        gone = f"; outputs of the steps downstream removed: {', '.join(removed)}" if removed else ""
-        if code == EXIT_LIMIT and task.step.target == "check":
-            note(
-                f"[{task.name}] a capacity limit is exceeded: the chain stops here "
-                f"(see {task.outputs[0] if task.outputs else task.name}){gone}"
-            )
-        else:
-            note(
-                f"[{task.name}] failed (exit {code}): the steps downstream of it are not run{gone}"
-            )
-
-    # -- the whole plan -----------------------------------------------------------------------
-    def run(self) -> int:
-        self.plan.build.mkdir(parents=True, exist_ok=True)
-        if self.jobs == 1:
-            for t in self.tasks:
-                self._step(t)
-        else:
-            self._parallel()
-        return self._summary()
-
-    def _step(self, task: Any) -> None:
-        blocker = self._blocked_by(task)
-        if blocker is not None:
-            self.state[task.name] = "skipped"
-            return
-        why = self._why(task)
-        if not why:
-            self.state[task.name] = "fresh"
-            return
-        typer.echo(f"[{task.name}] {task.command_line}")
-        self._finish(task, self._execute(task))
-
-    def _parallel(self) -> None:
-        from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
-
+    @contextlib.contextmanager
+    def routed():
         local = threading.local()
         real_out, real_err = sys.stdout, sys.stderr
         sys.stdout, sys.stderr = _Router(real_out, local), _Router(real_err, local)
 
-        def work(task: Any) -> tuple[int, str]:
+        def execute(task: Any) -> tuple[int, str]:
             local.buffer = io.StringIO()
             try:
-                code = self._execute(task)
+                code = invoke(task.args)
             finally:
                 text = local.buffer.getvalue()
                 local.buffer = None
             return code, text
 
         try:
-            pending = list(self.tasks)
-            running: dict[Any, Any] = {}
-            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
-                while pending or running:
-                    for t in list(pending):
-                        if self._blocked_by(t) is not None:
-                            self.state[t.name] = "skipped"
-                            pending.remove(t)
-                        elif all(self.state.get(d) in ("ran", "fresh") for d in t.deps):
-                            if len(running) >= self.jobs:
-                                break
-                            pending.remove(t)
-                            if not self._why(t):
-                                self.state[t.name] = "fresh"
-                                continue
-                            running[pool.submit(work, t)] = t
-                    if not running:
-                        if pending:  # every remaining task waits on one that is not planned
-                            raise RuntimeError(f"eft run: cannot order {pending[0].name}")
-                        break
-                    done, _ = wait(running, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        t = running.pop(fut)
-                        code, text = fut.result()
-                        real_out.write(f"[{t.name}] {t.command_line}\n{text}")
-                        real_out.flush()
-                        self._finish(t, code)
+            yield execute
         finally:
             sys.stdout, sys.stderr = real_out, real_err
 
-    def _summary(self) -> int:
-        ran = [n for n, s in self.state.items() if s == "ran"]
-        fresh = [n for n, s in self.state.items() if s == "fresh"]
-        failed = [n for n, s in self.state.items() if s == "failed"]
-        skipped = [n for n, s in self.state.items() if s == "skipped"]
-        name = self.plan.pipeline.name
-        if not ran and not failed:
-            note(
-                f"{name}: nothing to run, all {len(fresh)} steps are up to date ({self.plan.store})"
-            )
-        else:
-            parts = [f"{len(ran)} run", f"{len(fresh)} up to date"]
-            if failed:
-                parts.append(f"{len(failed)} failed ({', '.join(failed)})")
-            if skipped:
-                parts.append(f"{len(skipped)} not run ({', '.join(skipped)})")
-            note(f"{name}: " + ", ".join(parts))
-        report = next((t for t in self.tasks if t.step.target == "report"), None)
-        if report is not None and self.state.get(report.name) in ("ran", "fresh"):
-            note(f"report: {report.outputs[0]}")
-        return max((self.codes[n] for n in failed), default=EXIT_OK)
+    return routed()
+
+
+def _run(
+    p: Any, tasks: list[Any], cwd: Path, *, jobs: int, rerun: bool, named: Sequence[str]
+) -> int:
+    import contextlib
+
+    from ..pipeline.run import run_plan
+
+    def log(text: str) -> None:
+        typer.echo(text)
+
+    with _parallel(jobs) if jobs > 1 else contextlib.nullcontext(_execute) as execute:
+        outcome = run_plan(p, tasks, execute, cwd=cwd, jobs=jobs, rerun=rerun, named=named, log=log)
+    note(outcome.summary())
+    report = next((t for t in tasks if t.step.target == "report"), None)
+    if report is not None and outcome.state.get(report.name) in ("ran", "fresh"):
+        note(f"report: {report.outputs[0]}")
+    return outcome.exit_code
 
 
 def register(app: typer.Typer) -> None:

@@ -473,8 +473,8 @@ def freshness(task: Task, current: Any, store: Path, cwd: Path) -> str:
                 return f"output {out} is missing"
         if not store.is_file():
             return "no campaign file yet"
-        newest = min((cwd / o).stat().st_mtime for o in task.outputs) if task.outputs else 0.0
-        if store.stat().st_mtime > newest:
+        written = min((cwd / o).stat().st_mtime for o in task.outputs) if task.outputs else 0.0
+        if store.stat().st_mtime > written:
             return f"the campaign file {display(store, cwd)} changed since it was written"
         return ""
     if current is None:
