@@ -1,9 +1,9 @@
 """Import the files other ``eft`` commands write into the campaign file (``eft store add``).
 
-Commands without a ``--store`` option (``eft make-command``, ``eft make-sweep``,
-``eft simulate``, ``eft export ...``, and ``eft check`` in the Makefile, which records one
-step per command file) write JSON, CSV, HDF5 or text files; :func:`import_files` turns
-those into one new version of a step of the campaign file (:mod:`eftcli.store`).
+Commands that do not record themselves (``eft make-command``, ``eft make-sweep``, and in a
+pipeline ``eft export ...`` and ``eft simulate``: see the ``Import`` steps of
+:mod:`eftcli.pipeline.registry`) write JSON, CSV, HDF5 or text files; :func:`import_files`
+turns those into one new version of a step of the campaign file (:mod:`eftcli.store`).
 """
 
 from __future__ import annotations
