@@ -31,6 +31,13 @@ from typing import Any
 from .constants import G
 from .errors import ConfigError, MissingKeyError
 from .fileio import check_input, sha256_file
+from .limits import (
+    DAMPING_UNCERTAINTY,
+    DELAY_UNCERTAINTY,
+    FLOW_CURVE_UNCERTAINTY,
+    LEAKAGE_SPREAD,
+    SUPPLY_PRESSURE_UNCERTAINTY,
+)
 
 
 @dataclass(frozen=True)
@@ -153,6 +160,70 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
         ),
         "sample_period": KeySpec(
             "s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False, maximum=0.01
+        ),
+        "command_factor": KeySpec(
+            "-",
+            "factor on the command the DSP passes on (dac_1 = spool*Kfix + cmd*factor)",
+            "Appendix 6 (1.02), Section 7.1.1",
+            default=1.0,
+            allow_zero=False,
+            maximum=1.5,
+        ),
+    },
+    # The lab's own interlocks (the limits at which the controller trips the hydraulics).
+    "limits": {
+        "displacement_interlock": KeySpec(
+            "in",
+            "actuator displacement interlock (default half the stroke)",
+            "eftcli (Appendix 3: match test and equipment capacity)",
+            allow_zero=False,
+        ),
+        "force_interlock": KeySpec(
+            "kip",
+            "actuator force interlock (default the actuator capacity)",
+            "eftcli (Appendix 3: load capacity)",
+            allow_zero=False,
+        ),
+    },
+    # Uncertainties the robust rehearsal (eft check --robust) runs the corners of.
+    "uncertainty": {
+        "flow_curve": KeySpec(
+            "-",
+            "relative error of the flow curve",
+            FLOW_CURVE_UNCERTAINTY.source,
+            default=FLOW_CURVE_UNCERTAINTY.value,
+            maximum=0.5,
+        ),
+        "delay": KeySpec(
+            "s",
+            "error of the compensated servovalve delay",
+            DELAY_UNCERTAINTY.source,
+            default=DELAY_UNCERTAINTY.value,
+            maximum=0.01,
+        ),
+        "supply_pressure": KeySpec(
+            "-",
+            "relative swing of the supply pressure (flow with its square root)",
+            SUPPLY_PRESSURE_UNCERTAINTY.source,
+            default=SUPPLY_PRESSURE_UNCERTAINTY.value,
+            maximum=0.5,
+        ),
+        "damping": KeySpec(
+            "-",
+            "relative error of the structural damping",
+            DAMPING_UNCERTAINTY.source,
+            default=DAMPING_UNCERTAINTY.value,
+            maximum=0.9,
+        ),
+        "leakage_min": KeySpec(
+            "in^3/s/ksi",
+            "smallest proportional leakage (default 4/5.5 of C_l, Eq. 4.8)",
+            LEAKAGE_SPREAD.source,
+        ),
+        "leakage_max": KeySpec(
+            "in^3/s/ksi",
+            "largest proportional leakage (default 8/5.5 of C_l, Eq. 4.8)",
+            LEAKAGE_SPREAD.source,
         ),
     },
 }
@@ -352,6 +423,27 @@ def _delay(cfg: SystemConfig, purpose: str) -> float | None:
     return av / (k3 * kvp)  # T_d = 2 zeta/omega_n = A_v/(K_3 K_vp), Eq. 4.6
 
 
+def _displacement_interlock(cfg: SystemConfig, purpose: str) -> float | None:
+    stroke = cfg.given("actuator.stroke")
+    return None if stroke is None else stroke / 2.0  # piston centred: +-stroke/2 of travel
+
+
+def _force_interlock(cfg: SystemConfig, purpose: str) -> float | None:
+    cap = cfg.given("actuator.capacity")
+    if cap is not None:
+        return cap
+    a, ps = cfg.given("actuator.area"), cfg.given("hydraulics.supply_pressure")
+    return None if a is None or ps is None else a * ps  # P_s A (Appendix 3)
+
+
+def _leakage_bound(factor: float):
+    def derive(cfg: SystemConfig, purpose: str) -> float | None:
+        cl = cfg.given("actuator.leakage")
+        return None if cl is None else factor * cl
+
+    return derive
+
+
 _DERIVED = {
     "structure.mass": _mass,
     "structure.weight": _weight,
@@ -361,6 +453,10 @@ _DERIVED = {
     "servovalve.flow_gain": _flow_gain,
     "servovalve.gain": _valve_gain,
     "servovalve.delay": _delay,
+    "limits.displacement_interlock": _displacement_interlock,
+    "limits.force_interlock": _force_interlock,
+    "uncertainty.leakage_min": _leakage_bound(LEAKAGE_SPREAD.low),
+    "uncertainty.leakage_max": _leakage_bound(LEAKAGE_SPREAD.high),
 }
 
 # What else a missing key can be derived from (for the error message).
@@ -373,6 +469,10 @@ _ALTERNATIVES = {
     "servovalve.flow_gain": "or [servovalve] initial_flow_gain with rated_pressure and [hydraulics] supply_pressure",
     "servovalve.gain": "or [servovalve] lvdt_gain and max_stroke (K_s = 1/(K_3 x_vmax))",
     "servovalve.delay": "or [servovalve] spool_area, lvdt_gain and pilot_flow_gain (Eq. 4.6)",
+    "limits.displacement_interlock": "or [actuator] stroke (half of it)",
+    "limits.force_interlock": "or [actuator] capacity",
+    "uncertainty.leakage_min": "or [actuator] leakage",
+    "uncertainty.leakage_max": "or [actuator] leakage",
 }
 
 
@@ -511,6 +611,7 @@ STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
         "controller.force_conversion",
         "compensation.velocity_sensitivity",
     ),
+    # eft check: the capacity check, the stability of the loop as run and the rehearsal
     "check": (
         "structure.mass",
         "structure.stiffness",
@@ -519,10 +620,21 @@ STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
         "servovalve.flow_gain",
         "actuator.area",
         "actuator.capacity",
+        "actuator.compressibility",
+        "actuator.leakage",
         "servovalve.rated_flow",
         "servovalve.rated_pressure",
+        "servovalve.gain",
+        "servovalve.delay",
+        "servovalve.pilot_flow_gain",
+        "servovalve.pilot_time_constant",
+        "servovalve.spool_area",
+        "servovalve.lvdt_gain",
+        "servovalve.max_stroke",
         "hydraulics.supply_pressure",
+        "controller.p_gain",
         "controller.force_conversion",
+        "compensation.velocity_sensitivity",
     ),
     "simulate": (
         "structure.mass",

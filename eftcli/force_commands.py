@@ -30,6 +30,8 @@ from .constants import COMMAND_DT, G
 from .data import Provenance, Trace
 from .errors import FormatError, LimitExceededError, OptionError
 from .fileio import read_text, sha256_file, write_text
+from .limits import COMPENSATION_BAND, MAX_ENERGY_ABOVE_BAND, MAX_PGA, MAX_SCALE, MAX_WEIGHT
+from .results import Result, quantity
 
 #: Lines 4-10 of a command file are blank; values start on this line (1-based).
 FIRST_VALUE_LINE = 11
@@ -182,6 +184,10 @@ class CommandResult:
         Fraction by which the taper lowered the segment's peak acceleration (0 when the
         strongest sample lies outside the taper windows).  With ``pga`` the scale makes up
         for it; with ``scale`` the command's peak is that much lower than the record's.
+    peak_shortfall : float
+        Fraction by which the command's peak acceleration falls short of the record's
+        strongest sample in the segment: the taper's loss and the loss of a peak that falls
+        between the output grid's points (a record step that ``dt`` does not divide).
     """
 
     trace: Trace
@@ -195,6 +201,7 @@ class CommandResult:
     tapered_end: bool
     taper: float
     taper_peak_loss: float = 0.0
+    peak_shortfall: float = 0.0
 
     def note(self) -> str:
         """The command file's note line (source, component, scale, mass, source dt)."""
@@ -230,6 +237,7 @@ class CommandResult:
             "tapered_end": self.tapered_end,
             "taper_s": self.taper,
             "taper_peak_loss": self.taper_peak_loss,
+            "peak_shortfall": self.peak_shortfall,
         }
 
 
@@ -323,6 +331,7 @@ def make_command(
     dt: float = COMMAND_DT,
     taper: float = 0.5,
     max_force: float | None = None,
+    allow_unusual: bool = False,
 ) -> CommandResult:
     """Effective-force command ``P_eff = -m * a_g`` (Eq. 1.2) from a ground-motion record.
 
@@ -345,6 +354,10 @@ def make_command(
         Cosine taper length, s, applied at an end where the segment is not zero.
     max_force : float, optional
         Refuse a command whose peak |force| exceeds this, kip.
+    allow_unusual : bool
+        Accept a scale factor above :data:`eftcli.limits.MAX_SCALE`, a PGA above
+        :data:`eftcli.limits.MAX_PGA` and a mass whose weight m g exceeds
+        :data:`eftcli.limits.MAX_WEIGHT` (refused otherwise: a unit mistake is likelier).
 
     Returns
     -------
@@ -354,7 +367,8 @@ def make_command(
     ------
     OptionError
         Non-positive mass, scale, pga or dt; both scale and pga; a segment outside
-        the record; a taper longer than half the segment.
+        the record; a taper longer than half the segment; an unusual scale, PGA or mass
+        without ``allow_unusual``.
     LimitExceededError
         If the peak force exceeds ``max_force``.
     """
@@ -368,6 +382,18 @@ def make_command(
         raise OptionError("give --scale or --pga, not both")
     if taper < 0 or not math.isfinite(taper):
         raise OptionError(f"--taper must be non-negative (s), got {taper!r}")
+    unusual = " (give --allow-unusual to use it anyway)"
+    if not allow_unusual:
+        if mass * G > MAX_WEIGHT.value:
+            raise OptionError(
+                f"structural weight m g = {mass * G:.4g} kip is beyond {MAX_WEIGHT.value:g} kip: "
+                f"a weight in lb or a mass in lb*s^2/in?{unusual}"
+            )
+        if pga is not None and math.isfinite(pga) and pga > MAX_PGA.value:
+            raise OptionError(
+                f"--pga {pga:g} g is beyond {MAX_PGA.value:g} g: an acceleration in in/s^2 or "
+                f"m/s^2?{unusual}"
+            )
     t_first, t_last = record.t0, record.t0 + record.duration
     seg_start = t_first if start is None else float(start)
     seg_end = t_last if end is None else float(end)
@@ -398,6 +424,15 @@ def make_command(
         factor = 1.0 if scale is None else float(scale)
         if not (math.isfinite(factor) and factor > 0):
             raise OptionError(f"--scale must be positive, got {scale!r}")
+    if not allow_unusual and factor > MAX_SCALE.value:
+        what = f"--scale {factor:g}" if pga is None else f"the scale {factor:.4g} that --pga needs"
+        raise OptionError(
+            f"{what} is beyond {MAX_SCALE.value:g}: the record's units (--units)?{unusual}"
+        )
+    # the record's strongest sample in the segment, against the command's peak as played
+    t_rec = record.times()
+    inside = (t_rec >= max(seg_start, t_first) - tol) & (t_rec <= min(seg_end, t_last) + tol)
+    rec_peak = float(np.max(np.abs(record.samples[inside]))) if inside.any() else raw_peak
     force = -mass * factor * acc  # P_eff = -m a_g, Eq. (1.2): kip
     trace = Trace(
         force,
@@ -425,6 +460,7 @@ def make_command(
         tap1,
         taper,
         1.0 - peak_acc / raw_peak if raw_peak > 0 else 0.0,
+        max(0.0, 1.0 - peak_acc / rec_peak) if rec_peak > 0 else 0.0,
     )
 
 
@@ -492,6 +528,77 @@ def make_sweep(
     return SweepResult(trace, amplitude, f_max, tapered, taper)
 
 
+@dataclass(frozen=True)
+class CommandContent(Result):
+    """How fast a force command changes and how much of it lies above the compensation band.
+
+    A command band-limited to f_b with peak |u| = M cannot change faster than 2 pi f_b M
+    (Bernstein's inequality): a sample-to-sample rate beyond that is a step or jump the
+    servo-system cannot follow (its delay is 5 ms, Eq. 4.6) and that excites the lightly
+    damped servovalve mode (Section 5.1.2), wherever it lies in the command.  Earthquake
+    commands and the 0-10 Hz sweeps stay near half of it (El Centro 1940: 0.47); a 3 kip
+    step in one 2-ms sample reaches four times it.
+    """
+
+    peak: float = quantity("kip", "", "peak |u| of the command")
+    max_rate: float = quantity("kip/s", "", "largest |u_k+1 - u_k| / dt")
+    rate_time: float = quantity("s", "", "time of the sample that ends the largest change")
+    rate_limit: float = quantity(
+        "kip/s", "Bernstein's inequality", "2 pi f_b peak: the fastest a band-limited command moves"
+    )
+    jumps: int = quantity("samples", "", "sample-to-sample changes faster than rate_limit")
+    band: float = quantity("Hz", COMPENSATION_BAND.source, "compensation band f_b")
+    energy_above_band: float = quantity(
+        "-", "", "share of the command's energy (sum |U(f)|^2) above the band"
+    )
+
+    def jump_warning(self, source: str) -> str:
+        """One line about the command's jumps (empty when there are none)."""
+        if self.jumps == 0:
+            return ""
+        return (
+            f"{source}: the command jumps at {self.rate_time:.6g} s ({self.max_rate:.4g} kip/s, "
+            f"{self.jumps} sample(s) faster than the {self.rate_limit:.4g} kip/s a command within "
+            f"0-{self.band:g} Hz can reach): a step the servo-system cannot follow"
+        )
+
+    def band_warning(self, source: str) -> str:
+        """One line when more than :data:`~eftcli.limits.MAX_ENERGY_ABOVE_BAND` lies above the band."""
+        if self.energy_above_band <= MAX_ENERGY_ABOVE_BAND.value:
+            return ""
+        return (
+            f"{source}: {100 * self.energy_above_band:.3g}% of the command's energy lies above "
+            f"{self.band:g} Hz, beyond the band the compensation is designed for "
+            f"(limit {100 * MAX_ENERGY_ABOVE_BAND.value:g}%, {COMPENSATION_BAND.source})"
+        )
+
+
+def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandContent:
+    """Rate of change and content above ``band`` (Hz) of a force command (kip); see :class:`CommandContent`."""
+    if not (math.isfinite(band) and band > 0):
+        raise OptionError(f"compensation band must be positive, got {band!r} Hz")
+    u = np.asarray(trace.samples, dtype=float)
+    peak = float(np.max(np.abs(u))) if u.size else 0.0
+    rates = np.abs(np.diff(u)) / trace.dt
+    limit = 2.0 * math.pi * band * peak
+    k = int(np.argmax(rates)) if rates.size else 0
+    # a tolerance of a part in 10^9 of the limit keeps rounding from calling a sine a jump
+    jumps = int(np.count_nonzero(rates > limit * (1 + 1e-9)))
+    f, amp = fourier_amplitude(trace)
+    energy = amp**2
+    total = float(np.sum(energy))
+    share = float(np.sum(energy[f > band]) / total) if total > 0 else 0.0
+    return CommandContent(
+        peak=peak,
+        max_rate=float(rates[k]) if rates.size else 0.0,
+        rate_time=float((k + 1) * trace.dt),
+        rate_limit=limit,
+        jumps=jumps,
+        band=float(band),
+        energy_above_band=share,
+    )
+
+
 def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     """One-sided Fourier amplitude |FFT| * dt of a trace (units*s) against frequency (Hz)."""
     spec = np.abs(np.fft.rfft(trace.samples)) * trace.dt
@@ -499,8 +606,10 @@ def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
 
 
 __all__ = [
+    "CommandContent",
     "CommandResult",
     "SweepResult",
+    "command_content",
     "format_command",
     "fourier_amplitude",
     "make_command",

@@ -39,6 +39,38 @@ class Limit:
         return f"{self.rule} ({self.value:g}{unit}, {self.source})"
 
 
+@dataclass(frozen=True)
+class Window:
+    """A range a value is expected in (both ends included).
+
+    Attributes
+    ----------
+    low, high : float
+        The ends, in ``unit``.
+    unit : str
+        Unit of both ends ("-" for a ratio).
+    source : str
+        Where it comes from.
+    rule : str
+        The rule in words.
+    """
+
+    low: float
+    high: float
+    unit: str
+    source: str
+    rule: str
+
+    def contains(self, x: float) -> bool:
+        """True when ``low <= x <= high``."""
+        return self.low <= x <= self.high
+
+    def text(self) -> str:
+        """The rule with its ends and source."""
+        unit = "" if self.unit == "-" else f" {self.unit}"
+        return f"{self.rule} ({self.low:g}-{self.high:g}{unit}, {self.source})"
+
+
 #: Peak effective force as a fraction of the actuator's load capacity.
 FORCE_FRACTION = Limit(
     0.5, "-", "Appendix 3", "peak effective force at most half the actuator capacity"
@@ -72,8 +104,123 @@ OFFSET_AVERAGING_TIME = Limit(
     10.0, "s", "Section 6.4, Appendix 6", "the DSP averages its input offsets before it compensates"
 )
 
+#: A flow table's initial slope against the system file's K_v (``servovalve.flow_gain``):
+#: outside it the table is in other units (gpm is 3.85x smaller) or scaled, and the
+#: compensation built on it would be off by that factor (``eft identify flow`` warns,
+#: ``eft check --flow``, ``eft simulate --flow`` and ``eft export header`` refuse it).
+FLOW_GAIN_RATIO = Window(
+    0.7,
+    1.3,
+    "-",
+    "eftcli (Section 4.2.4: K_v from the specification, Eq. 4.7)",
+    "a flow table's initial slope within 0.7-1.3 times the system file's K_v",
+)
+#: The servo-system's proportional leakage as the thesis estimates it for its actuator
+#: (Eq. 4.8: 4.2 in^3/s/ksi from the valve's null flow, "significant uncertainties").
+LEAKAGE_RANGE = Window(
+    4.0,
+    8.0,
+    "in^3/s/ksi",
+    "Eq. 4.8, Section 4.3",
+    "proportional leakage of a servo-system without an added leakage passage",
+)
+#: Largest D gain the thesis's practice supports: "a few tenths of a millisecond such as
+#: 0.2 ms" (Section 5.4.1); a larger one amplifies noise (Section 4.5).
+PLAUSIBLE_D_GAIN = Limit(
+    0.0005, "s", "Sections 4.5, 5.4.1", "controller D gain of a few tenths of a millisecond"
+)
+#: Frequency band the compensation is designed for: the second-order valve model fits
+#: 0-20 Hz best (Appendix 3, Fig. A3.1) and the delay of the first-order inverse holds over
+#: the 0-10 Hz of interest (Section 5.4.1); beyond 20 Hz the force is dominated by the
+#: lightly damped servovalve mode (Section 5.4.2, Fig. 5.12).
+COMPENSATION_BAND = Limit(
+    20.0, "Hz", "Appendix 3, Sections 5.4.1-5.4.2", "command content within 0-20 Hz"
+)
+#: Largest share of a command's energy above :data:`COMPENSATION_BAND` (about 14% of its
+#: RMS).  Earthquake records put well under 1% there (El Centro 1940: 0.09%; Section 4.6:
+#: their content above 10 Hz is small); a 20 Hz square wave puts 19%.
+MAX_ENERGY_ABOVE_BAND = Limit(
+    0.02, "-", "eftcli", "at most 2% of the command's energy above the compensation band"
+)
+#: Uncertainties of the robust rehearsal (``eft check --robust``), each a default of the
+#: system file's ``[uncertainty]`` table.
+FLOW_CURVE_UNCERTAINTY = Limit(
+    0.02,
+    "-",
+    "Section 5.6.2, Fig. 5.21",
+    "the flow curve may be off by 2% (1% over-compensation already shows spikes)",
+)
+DELAY_UNCERTAINTY = Limit(
+    0.001,
+    "s",
+    "Sections 5.6.3, 6.6.3",
+    "the servovalve delay may differ from the compensated one by 1 ms (Fig. 6.40 tests 5 +-2 ms)",
+)
+SUPPLY_PRESSURE_UNCERTAINTY = Limit(
+    0.08,
+    "-",
+    "Section 7.1.2",
+    "the supply pressure swings 8% about its average (2860 psi at rest, 2650 psi used); "
+    "the flow with its square root",
+)
+DAMPING_UNCERTAINTY = Limit(
+    0.10,
+    "-",
+    "Section 8.3",
+    "the structural damping may differ by 10% (9.2% in the shake-table study, 8.2% in EFT)",
+)
+#: Relative spread of the leakage about the system file's C_l in the robust rehearsal when
+#: the system file states no range: Eq. 4.8's 4-8 about the 5.5 the thesis used.
+LEAKAGE_SPREAD = Window(
+    4.0 / 5.5,
+    8.0 / 5.5,
+    "-",
+    "Eq. 4.8, Section 4.5",
+    "leakage between 0.73 and 1.45 times the system file's C_l (4-8 about 5.5)",
+)
+#: Initial load-pressure disturbance of the rehearsed start-up, as a force (1 lbf): an
+#: unstable loop grows from it, a stable one lets it decay (the real loop starts from noise).
+STARTUP_DISTURBANCE = Limit(
+    0.001, "kip", "eftcli", "the rehearsed start-up begins from a 1 lbf force disturbance"
+)
+#: Growth of the force oscillation over the rehearsed start-up (last second against the
+#: disturbance): above 1 the uncompensated loop is unstable.
+MAX_STARTUP_GROWTH = Limit(
+    1.0, "-", "Appendix 6 (10 s with no compensation)", "no growing oscillation during start-up"
+)
+#: make-command refuses (unless ``--allow-unusual``) a scale factor beyond this.
+MAX_SCALE = Limit(100.0, "-", "eftcli", "a record scaled by at most 100")
+#: make-command refuses (unless ``--allow-unusual``) a PGA target beyond this.
+MAX_PGA = Limit(2.0, "g", "eftcli", "a peak ground acceleration of at most 2 g")
+#: make-command refuses (unless ``--allow-unusual``) a structural weight beyond this: a
+#: weight given in lb reads 1000 times too large (the thesis's structures weigh 10-15.5 kip).
+MAX_WEIGHT = Limit(
+    1000.0, "kip", "eftcli (Sections 4.4, 8.1)", "a structural weight of at most 1000 kip"
+)
+#: make-command warns when the peak played with ``--scale`` falls short of the scaled
+#: record's strongest sample by more than this fraction (a peak between output samples).
+MAX_PEAK_SHORTFALL = Limit(
+    0.005, "-", "eftcli", "the command's peak within 0.5% of the scaled record's"
+)
+
 __all__ = [
+    "COMPENSATION_BAND",
+    "DAMPING_UNCERTAINTY",
+    "DELAY_UNCERTAINTY",
+    "FLOW_CURVE_UNCERTAINTY",
+    "FLOW_GAIN_RATIO",
     "FORCE_FRACTION",
+    "LEAKAGE_RANGE",
+    "LEAKAGE_SPREAD",
+    "MAX_ENERGY_ABOVE_BAND",
+    "MAX_PEAK_SHORTFALL",
+    "MAX_PGA",
+    "MAX_SCALE",
+    "MAX_STARTUP_GROWTH",
+    "MAX_WEIGHT",
+    "PLAUSIBLE_D_GAIN",
+    "STARTUP_DISTURBANCE",
+    "SUPPLY_PRESSURE_UNCERTAINTY",
     "MAX_END_FORCE",
     "MAX_SPOOL_OPENING",
     "MIN_DAMPING_RATIO",
@@ -81,4 +228,5 @@ __all__ = [
     "SIGNAL_RANGE",
     "VELOCITY_FRACTION",
     "Limit",
+    "Window",
 ]

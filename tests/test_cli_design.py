@@ -220,24 +220,37 @@ def test_check_passes_the_short_sweep(tmp_path, sdof_system):
 
 
 @pytest.mark.parametrize(
-    "values, failing",
+    "values, failing, with_it",
     [
-        ({"capacity": 0.8}, "peak effective force"),  # 0.5 kip > 50% of 0.8 kip
-        ({"rated_flow": 5.0}, "peak structural velocity"),  # 5.6 in/s > 80% of 31 in^3/s / A
-        ({"initial_flow_gain": 20.0}, "required spool opening"),  # K_v = 33 in^3/s
-        ({"force_conversion": 25.0}, "command voltage"),  # 25 V/kip x 0.5 kip = 12.5 V
-        ({"damping": 0.008}, "structural damping ratio"),  # 1.0% < 2%
+        ({"capacity": 0.8}, "peak effective force", []),  # 0.5 kip > 50% of 0.8 kip
+        # 5.6 in/s > 80% of 31 in^3/s / A, in the expected response and in the rehearsal
+        ({"rated_flow": 5.0}, "peak structural velocity", ["rehearsed structural velocity"]),
+        # K_v = 33 in^3/s: the rehearsed spool saturates and the DSP's compensation with it
+        (
+            {"initial_flow_gain": 20.0},
+            "required spool opening",
+            ["DSP output voltage (dac_1)", "rehearsed spool opening"],
+        ),
+        # 25 V/kip x 0.5 kip = 12.5 V on the command, the DSP output and the load cell; the
+        # gains are scaled down with it so that the loop gain C_F G_p (and its stability)
+        # stays the shipped one
+        (
+            {"force_conversion": 25.0, "p_gain": 0.008059, "d_gain": 0.000002},
+            "command voltage",
+            ["DSP output voltage (dac_1)", "load cell voltage"],
+        ),
+        ({"damping": 0.008}, "structural damping ratio", []),  # 1.0% < 2%
     ],
     ids=["force", "velocity", "spool", "voltage", "damping"],
 )
-def test_check_exits_1_for_each_limit_alone(tmp_path, values, failing):
+def test_check_exits_1_for_each_limit_alone(tmp_path, values, failing, with_it):
     system = system_with(tmp_path, failing.split()[-1], **values)
     r, d = check_json(tmp_path, short_sweep(tmp_path), system)
     assert r.exit_code == 1, r.output
     # A maximum exceeded reads EXCEEDED; a minimum not reached (damping) reads TOO LOW.
     word = "TOO LOW" if failing == "structural damping ratio" else "EXCEEDED"
     assert word in r.output and "verdict: fail" in r.output
-    assert d["verdict"] == "fail" and failed_checks(d) == [failing]
+    assert d["verdict"] == "fail" and failed_checks(d) == sorted([failing, *with_it])
 
 
 def test_check_refuses_a_step_at_the_start_or_end_of_a_command(tmp_path, sdof_system):
@@ -255,7 +268,9 @@ def test_check_refuses_a_step_at_the_start_or_end_of_a_command(tmp_path, sdof_sy
     tail = tmp_path / "tail.txt"
     write_command(tail, Trace(base.samples + 0.2 * (base.times() > 4.0), base.dt, "kip"), "x")
     r2, d2 = check_json(tmp_path, tail, sdof_system)
-    assert r2.exit_code == 1 and failed_checks(d2) == ["force at command end"]
+    # ... and the 0.2 kip jump at 4 s inside it is a step too (faster than a 0-20 Hz command)
+    assert r2.exit_code == 1
+    assert failed_checks(d2) == ["command rate of change", "force at command end"]
 
 
 def test_check_bad_input_exit_2_and_no_output(tmp_path, sdof_system, flow_csv):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from enum import StrEnum
 from pathlib import Path
 
 import typer
@@ -43,9 +44,10 @@ def gain(
 ) -> None:
     """Maximum stable controller P gain (Routh's criterion on Eq. 5.1, cross-checked by the roots).
 
-    As in Appendix 3 the controller is its P gain alone: the D gain is not in the Routh
-    analysis (the JSON says so with ``d_gain_in_model: false``); the maximum P gain with the
-    system file's D gain is reported beside it for information.
+    As in Appendix 3 the Routh analysis takes the controller's P gain alone (the JSON says
+    so with ``d_gain_in_model: false``).  The limit of the loop as run - the PD controller,
+    the leakage, the DSP's 10 s start-up without compensation and the compensated loop - is
+    reported beside it (``p_gain_limit``; ``stable``): it is the limit eft check applies.
     """
     from ..config import load_system
     from ..design.stability import GAIN_UNITS, design_gain, parse_range, sign_changes
@@ -73,6 +75,31 @@ def gain(
         "The model is the P controller alone, as in Appendix 3: the D gain is ignored by the "
         "Routh array, the roots and the poles shown."
     )
+    if r.loop is not None:
+        lp = r.loop
+        rows = [
+            ("start-up loop limit (no compensation, Appendix 6)", lp.startup.limit, "-"),
+        ]
+        if lp.compensated is not None:
+            rows += [
+                ("compensated loop limit", lp.compensated.limit, "-"),
+                (
+                    "compensated structural damping ratio",
+                    lp.compensated.structure_damping_ratio,
+                    "-",
+                ),
+            ]
+        rows += [
+            ("P gain limit of the loop as run", lp.limit, "-"),
+            ("margin at G_p", 100 * lp.margin, "%"),
+            ("stable as run", lp.stable, ""),
+        ]
+        print_table(
+            f"The loop as run at G_p = {lp.p_gain:.5g} (PD controller G_d = {1e3 * lp.d_gain:g} ms, "
+            f"C_l = {lp.leakage:g} in^3/s/ksi; the limit eft check applies)",
+            rows,
+        )
+        (note if lp.stable else warn)(lp.advice())
     n = len(r.routh_array)
     rows = [
         (f"s^{n - 1 - i}", *(v if v != 0.0 or j == 0 else "" for j, v in enumerate(row)))
@@ -104,12 +131,17 @@ def gain(
     tables = None
     if design.curve is not None:
         c = design.curve
+        cols = [c.leakage.tolist(), c.max_p_gain.tolist()]
+        names = ("C_l (in^3/s/ksi)", "max P gain, P only (Fig. 7.2)")
+        table = {"leakage": c.leakage, "max_p_gain": c.max_p_gain}
+        if c.max_p_gain_as_run is not None:
+            cols.append(c.max_p_gain_as_run.tolist())
+            names += ("limit of the loop as run",)
+            table["max_p_gain_as_run"] = c.max_p_gain_as_run
         print_table(
-            "Maximum P gain against leakage (Fig. 7.2)",
-            list(zip(c.leakage.tolist(), c.max_p_gain.tolist(), strict=True)),
-            ("C_l (in^3/s/ksi)", "max P gain (-)"),
+            "Maximum P gain against leakage (Fig. 7.2)", list(zip(*cols, strict=True)), names
         )
-        tables = {"leakage_curve": {"leakage": c.leakage, "max_p_gain": c.max_p_gain}}
+        tables = {"leakage_curve": table}
     result = design.to_dict()
     write_result(out, result, force)
     if plot is not None:
@@ -271,6 +303,14 @@ def compensation(
     record_step(store, "design/compensation", result, COMPENSATION_UNITS, [config])
 
 
+class CheckCompensation(StrEnum):
+    """Compensation the DSP will run (Sections 6.3-6.4)."""
+
+    nonlinear = "nonlinear"
+    linear = "linear"
+    none = "none"
+
+
 def check(
     command_file: Path = typer.Argument(
         ..., help="Effective-force command file (Appendix 5 format; kip, s)."
@@ -279,15 +319,51 @@ def check(
     flow: Path | None = typer.Option(
         None,
         "--flow",
-        help="Identified flow table CSV (spool fraction, flow in^3/s); default linear K_v.",
+        help="Identified flow table CSV (spool fraction, flow in^3/s); default linear K_v. "
+        "Refused when its initial slope is not 0.7-1.3 x the system file's K_v.",
     ),
+    robust: bool = typer.Option(
+        False,
+        "--robust",
+        help="Also rehearse the corners of [uncertainty] (flow curve, delay, supply pressure, "
+        "leakage, damping) in parallel and report each row's worst value and corner.",
+    ),
+    accept_marginal: bool = typer.Option(
+        False,
+        "--accept-marginal",
+        help="Exit 0 on a marginal verdict (nominal passes, a corner does not); default exit 1.",
+    ),
+    leakage_range: str | None = typer.Option(
+        None,
+        "--leakage-range",
+        help="Leakage of the robust corners START:STOP (in^3/s/ksi); default [uncertainty] "
+        "leakage_min/max (4/5.5 and 8/5.5 of C_l, Eq. 4.8).",
+    ),
+    header: Path | None = typer.Option(
+        None,
+        "--header",
+        help="An eft_nonlinear.h to compare with the system file (and --flow); any value "
+        "that differs fails the check.",
+    ),
+    compensation: CheckCompensation = typer.Option(
+        CheckCompensation.nonlinear, "--compensation", help="Compensation the DSP will run."
+    ),
+    level: float = typer.Option(1.0, "--level", help="Compensation level, fraction."),
     out: Path | None = OUT,
     store: Path | None = STORE,
     force: bool = FORCE,
 ) -> None:
-    """Match test and equipment capacity (Appendix 3); exit code 1 when a limit is exceeded."""
+    """Go/no-go of a command: capacity (Appendix 3), stability, signals and a rehearsal.
+
+    Exit 0 pass, 1 fail or marginal (a robust corner fails; 0 with --accept-marginal), 2 bad
+    input.  The rehearsal runs the 10 s DSP start-up (no compensation, Appendix 6) before
+    the command.
+    """
     from ..config import load_system
-    from ..design.capacity import check_capacity
+    from ..design.compensation import check_flow_table
+    from ..design.gonogo import go_no_go
+    from ..design.stability import parse_range
+    from ..fileio import check_input
     from ..flowtable import read_flow_table
     from ..force_commands import read_command
     from .exit_codes import EXIT_LIMIT
@@ -298,7 +374,24 @@ def check(
     cfg = load_system(config)
     command = read_command(command_file)
     curve = None if flow is None else read_flow_table(flow)
-    result = check_capacity(cfg, command, curve)
+    if curve is not None:
+        check_flow_table(curve, cfg, "--flow")
+    if header is not None:
+        check_input(header)
+    lr = None
+    if leakage_range is not None:
+        r = parse_range(leakage_range)
+        lr = (float(r[0]), float(r[-1]))
+    result = go_no_go(
+        cfg,
+        command,
+        flow=curve,
+        compensation=compensation.value,
+        level=level,
+        header=header,
+        robust=robust,
+        leakage_range=lr,
+    )
     rows = []
     for i in result.items:
         op = "<=" if i.kind == "max" else ">="
@@ -314,22 +407,49 @@ def check(
             )
         )
     print_table(
-        f"Capacity check of {command_file.name} (Appendix 3)",
+        f"Go/no-go of {command_file.name} (Appendix 3 and the loop as run)",
         rows,
         ("check", "value", "limit", "unit", "margin", "time (s)", "verdict"),
     )
+    if robust:
+        print_table(
+            f"Robust rehearsal: the worst of {len(result.corners)} corners of [uncertainty]",
+            [
+                (
+                    r.name,
+                    r.worst_value,
+                    r.worst_limit,
+                    f"{100 * r.worst_margin:.1f}%",
+                    r.corners_failed,
+                    r.worst_corner if r.corners_failed else "-",
+                )
+                for r in result.robust
+            ],
+            ("check", "worst value", "limit", "margin", "corners failed", "worst corner"),
+        )
     from ..force_commands import mass_warnings
 
     for message in mass_warnings(command, cfg.require("structure.mass", "eft check")):
         warn(message)
     if curve is None:
         warn(
-            "no --flow: the spool check used the linear Q = K_v x_v (Eq. 3.45), which overstates "
-            "the valve's flow at large openings; give the identified flow table (eft identify flow)"
+            "no --flow: the spool check and the rehearsal used the linear Q = K_v x_v (Eq. 3.45), "
+            "which overstates the valve's flow at large openings; give the identified flow "
+            "table (eft identify flow)"
+        )
+    if result.rehearsal.diverged:
+        warn(f"the rehearsal stopped: {result.rehearsal.diverged}")
+    if robust:
+        note(
+            f"robust: {len(result.corners)} corners, {result.corners_failed} with a row beyond "
+            "its limit"
         )
     note(f"verdict: {result.verdict}")
+    for reason in result.reasons:
+        note(f"  {reason}")
     data = result.to_dict()
     write_result(out, data, force)
+    ok = result.verdict == "pass" or (result.verdict == "marginal" and accept_marginal)
     if store is not None:
         # One step per command, as the pipeline records it: check/<command file stem>.
         from ..store import record_result
@@ -339,13 +459,13 @@ def check(
             step,
             data,
             units=CHECK_UNITS,
-            inputs=[str(p) for p in (command_file, config, flow) if p is not None],
+            inputs=[str(p) for p in (command_file, config, flow, header) if p is not None],
             outputs=[out] if out is not None else [],
             command_line=command_line(),
-            status="ok" if result.passed else "failed",
+            status="ok" if ok else "failed",
         )
         note(f"recorded in {store}:{where}")
-    if not result.passed:
+    if not ok:
         raise typer.Exit(EXIT_LIMIT)
 
 

@@ -18,19 +18,37 @@ def header(
     out: Path = typer.Option(
         Path("eft_nonlinear.h"), "--out", "-o", help="Header file to write (C source)."
     ),
+    sed: Path | None = typer.Option(
+        None,
+        "--sed",
+        help="Also write a sed script that replaces the constants the listing's main() "
+        "hard-codes (Ks, Gp, A, CF, Ps, cmd*1.02) with the header's defines.",
+    ),
     store: Path | None = STORE,
     force: bool = FORCE,
 ) -> None:
-    """Write a drop-in eft_nonlinear.h (Appendix 6) from a flow table and the system file."""
+    """Write a drop-in eft_nonlinear.h (Appendix 6) from a flow table and the system file.
+
+    Besides the listing's names (DT, V_SENS, Tl_DEF, Xflow, ...) it defines EFT_KS, EFT_GP,
+    EFT_A, EFT_CF, EFT_PS and EFT_CMD_FACTOR for the six values the listing hard-codes, and
+    names the lines of main() to replace; the flow table is refused when its initial slope
+    is not 0.7-1.3 times the system file's K_v.
+    """
     from ..config import load_system
-    from ..export.header import export_header
-    from ..fileio import check_output
+    from ..design.compensation import check_flow_table
+    from ..export.header import export_header, sed_script
+    from ..fileio import check_output, write_text
     from ..flowtable import read_flow_table
 
     check_output(out, force)
+    if sed is not None:
+        check_output(sed, force)
     cfg = load_system(config)
     curve = read_flow_table(flow_table)
+    check_flow_table(curve, cfg, "FLOW_TABLE")
     res = export_header(curve, cfg, out, force)
+    if sed is not None:
+        write_text(sed, sed_script(), force)
     print_table(
         f"DSP header {out}",
         [
@@ -39,9 +57,18 @@ def header(
             ("V_SENS (velocity sensitivity)", res.velocity_sensitivity, "V/(in/s)"),
             ("Tl_DEF", res.tl_def * 1e3, "ms"),
             ("Tl = Tl_DEF/(1-ALPHA) = T_ld", res.lead_time * 1e3, "ms"),
+            ("EFT_GP (Gp of main(); the listing: 1.0012)", cfg.require("controller.p_gain"), "-"),
+            ("EFT_KS (Ks of main())", cfg.require("servovalve.gain"), "1/V"),
+            (
+                "EFT_CMD_FACTOR (cmd*1.02 in the listing)",
+                cfg.require("compensation.command_factor"),
+                "-",
+            ),
         ],
     )
     note(f"wrote {out}")
+    if sed is not None:
+        note(f"wrote {sed} (sed -f {sed.name} eft_nonlinear.c > eft_nonlinear_eft.c)")
     if store is not None:
         from ..store import record_result
 
@@ -56,7 +83,7 @@ def header(
                 "velocity_sensitivity": "V/(in/s)",
             },
             inputs=[flow_table, config],
-            outputs=[out],
+            outputs=[out] + ([sed] if sed is not None else []),
             command_line=command_line(),
         )
 
@@ -91,8 +118,11 @@ def compensator(
         "--offset-time",
         help="Initial offset averaging time (s); 10 s in Section 6.4.",
     ),
-    command_gain: float = typer.Option(
-        1.0, "--command-gain", help="Factor on the command voltage (-); Appendix 6 used 1.02."
+    command_gain: float | None = typer.Option(
+        None,
+        "--command-gain",
+        help="Factor on the command voltage (-); default [compensation] command_factor "
+        "(Appendix 6 used 1.02).",
     ),
     spool_full_scale: float = typer.Option(
         SIGNAL_RANGE.value, "--spool-full-scale", help="Spool signal at full opening (V)."
@@ -105,11 +135,14 @@ def compensator(
 ) -> None:
     """Write a portable C99 compensator (step function over a state struct) for the DSP."""
     from ..config import load_system
+    from ..design.compensation import check_flow_table
     from ..export.compensator import export_compensator
     from ..flowtable import read_flow_table
 
     cfg = load_system(config)
     curve = None if flow is None else read_flow_table(flow)
+    if curve is not None:
+        check_flow_table(curve, cfg, "--flow")
     res = export_compensator(
         cfg,
         curve,

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import typer
 
+from ..limits import FLOW_GAIN_RATIO
 from .common import (
     CONFIG_OPTIONAL,
     FORCE,
@@ -321,11 +322,12 @@ def flow(
             ("identified / specified", r.initial_gain / spec, "-"),
         ]
     print_table("Summary", summary)
-    if spec is not None and not 0.7 <= r.initial_gain / spec <= 1.3:
+    if spec is not None and not FLOW_GAIN_RATIO.contains(r.initial_gain / spec):
         warn(
             f"the identified initial flow gain is {r.initial_gain / spec:.3g} x the specified K_v: "
             "check the units of the runs (time in s, displacement in in, spool as a fraction; "
-            "see --scale) before using this flow table"
+            f"see --scale) before using this flow table ({FLOW_GAIN_RATIO.text()}: eft check, "
+            "eft simulate and eft export refuse it)"
         )
     for run in r.runs:
         note(

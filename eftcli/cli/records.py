@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from ..limits import MAX_PEAK_SHORTFALL
 from .common import FORCE, PLOT, note, print_table, warn
 
 
@@ -80,6 +81,12 @@ def make_command(
     fmt: RecordFormat | None = typer.Option(
         None, "--format", help="Record format (default: detected)."
     ),
+    allow_unusual: bool = typer.Option(
+        False,
+        "--allow-unusual",
+        help="Accept a scale above 100, a PGA above 2 g, a weight above 1000 kip and (with "
+        "--config) a peak force beyond the actuator capacity; refused otherwise.",
+    ),
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:
@@ -99,6 +106,7 @@ def make_command(
         for n, v in (("--weight", weight), ("--mass", mass), ("--config", config))
         if v is not None
     ]
+    cfg = None
     if len(given) != 1:
         raise OptionError("give exactly one of --weight (kip), --mass (kip*s^2/in) or --config")
     if weight is not None:
@@ -110,7 +118,8 @@ def make_command(
     else:
         from ..config import load_system
 
-        m = load_system(config).require("structure.mass", "make-command")  # type: ignore[arg-type]
+        cfg = load_system(config)  # type: ignore[arg-type]
+        m = cfg.require("structure.mass", "make-command")
     rec = read_record(
         record,
         format=fmt.value if fmt else None,
@@ -127,9 +136,11 @@ def make_command(
         dt=dt,
         taper=taper,
         max_force=max_force,
+        allow_unusual=allow_unusual,
     )
-    write_command(out, res.trace, res.note(), overwrite=force)
     peak, t_peak = res.trace.peak()
+    reach = None if cfg is None else _actuator_reach(cfg, abs(peak), allow_unusual)
+    write_command(out, res.trace, res.note(), overwrite=force)
     print_table(
         f"Effective-force command {out}",
         [
@@ -155,6 +166,19 @@ def make_command(
             f"the taper lowers the segment's strongest sample by {100 * res.taper_peak_loss:.1f}%: "
             f"{what}; start the segment earlier or shorten --taper to keep the record's peak intact"
         )
+    if scale is not None and res.peak_shortfall > MAX_PEAK_SHORTFALL.value:
+        warn(
+            f"the command's peak is {100 * res.peak_shortfall:.2g}% below the scaled record's "
+            "strongest sample (it falls between the output points or in a taper): the test "
+            "plays a weaker record than scaled; use --pga to reach a target peak"
+        )
+    if reach:
+        warn(reach)
+    if res.trace.duration > MAX_COMMAND_DURATION:
+        warn(
+            f"the command lasts {res.trace.duration:.4g} s: longer than any earthquake's strong "
+            "motion; check the record's time step (--record-dt) and the segment (--start/--end)"
+        )
     for end_name, tapered in (("start", res.tapered_start), ("end", res.tapered_end)):
         if tapered:
             note(
@@ -165,6 +189,34 @@ def make_command(
 
         plot_command(res.trace, plot, title=f"P_eff = -m a_g from {record.name}", overwrite=force)
         note(f"figure {plot}")
+
+
+#: make-command warns about a command longer than this, s (a record step given 10x too large?).
+MAX_COMMAND_DURATION = 300.0
+
+
+def _actuator_reach(cfg, peak: float, allow_unusual: bool) -> str:
+    """Refuse (unless ``allow_unusual``) a peak force beyond the actuator capacity; return a
+    warning when it exceeds the half capacity of Appendix 3 (``eft check`` will fail)."""
+    from ..design.compensation import capacities
+    from ..errors import OptionError
+    from ..limits import FORCE_FRACTION
+
+    if not (cfg.has("actuator.area") and cfg.has("hydraulics.supply_pressure")):
+        return ""
+    caps = capacities(cfg, "the actuator's reach (make-command)")
+    if peak > caps.actuator_capacity and not allow_unusual:
+        raise OptionError(
+            f"peak effective force {peak:.4g} kip is beyond the actuator capacity "
+            f"{caps.actuator_capacity:.4g} kip of {cfg.source}: the weight or the scale is "
+            "wrong, or the test cannot be run (give --allow-unusual to write it anyway)"
+        )
+    if peak > caps.max_force:
+        return (
+            f"peak effective force {peak:.4g} kip exceeds {100 * FORCE_FRACTION.value:.0f}% of "
+            f"the actuator capacity ({caps.max_force:.4g} kip, Appendix 3): eft check will fail"
+        )
+    return ""
 
 
 def make_sweep(
@@ -240,6 +292,20 @@ def show(
     for name, v in (("starts", s[0]), ("ends", s[-1])):
         if abs(v) > MAX_END_FORCE.value:
             warn(f"the command {name} at {v:.6g} kip, not zero: the actuator would see a step")
+    from ..force_commands import command_content
+
+    content = command_content(trace)
+    print_table(
+        "Rate and content (eft check limits)",
+        [
+            ("largest rate of change", content.max_rate, "kip/s"),
+            ("rate a 0-20 Hz command can reach", content.rate_limit, "kip/s"),
+            (f"energy above {content.band:g} Hz", 100 * content.energy_above_band, "%"),
+        ],
+    )
+    for message in (content.jump_warning(str(file)), content.band_warning(str(file))):
+        if message:
+            warn(message)
     if plot is not None:
         from ..plots.records import plot_command
 

@@ -129,11 +129,18 @@ def simulate(
         0.0, "--noise-spool", help="Spool LVDT noise RMS, fraction of full opening."
     ),
     seed: int = SEED,
-    command_gain: float = typer.Option(
-        1.0,
+    command_gain: float | None = typer.Option(
+        None,
         "--command-gain",
         help="Factor on the command the DSP passes to the controller, dimensionless "
-        "(Appendix 6 uses 1.02 against small constant leakages).",
+        "(default [compensation] command_factor, 1; Appendix 6 uses 1.02 against small "
+        "constant leakages).",
+    ),
+    startup: float | None = typer.Option(
+        None,
+        "--startup",
+        help="DSP start-up before the command, s: offset averaging with 0 V output, so no "
+        "compensation (Appendix 6); default 10 with compensation, 0 without.",
     ),
     allow_step: bool = typer.Option(
         False,
@@ -169,6 +176,16 @@ def simulate(
     cmd = read_command(command_file)
     plant_flow = read_flow_table(flow) if flow is not None else None
     comp_flow = read_flow_table(compensator_flow) if compensator_flow is not None else None
+    from ..design.compensation import check_flow_table
+    from ..limits import OFFSET_AVERAGING_TIME, STARTUP_DISTURBANCE
+
+    for curve, option in ((plant_flow, "--flow"), (comp_flow, "--compensator-flow")):
+        if curve is not None:
+            check_flow_table(curve, cfg, option)
+    if command_gain is None:
+        command_gain = cfg.require("compensation.command_factor", "eft simulate")
+    if startup is None:
+        startup = OFFSET_AVERAGING_TIME.value if compensation.value != "none" else 0.0
     noise = SensorNoise(noise_force, noise_displacement, noise_velocity, noise_spool)
     reh = rehearse(
         cfg,
@@ -187,6 +204,8 @@ def simulate(
         seed=seed,
         command_gain=command_gain,
         allow_step=allow_step,
+        startup=startup,
+        initial_force=STARTUP_DISTURBANCE.value if startup else 0.0,
     )
     if csv:
         from ..simulate.io import write_csv
@@ -209,6 +228,7 @@ def simulate(
                 "system_sha256": cfg.sha256 or "",
                 "flow_table": str(flow) if flow else "linear K_v",
                 "command_gain": float(command_gain),
+                "startup": float(startup),
             },
             overwrite=force,
         )
@@ -227,6 +247,8 @@ def simulate(
             ),
             ("integration step", st.step, "s"),
         ]
+        if st.startup:
+            rows.append(("DSP start-up (no compensation)", st.startup, "s"))
         if st.command_gain != 1.0:
             rows.append(("command gain", st.command_gain, "-"))
         if res.convergence is not None:

@@ -21,10 +21,14 @@ For an effective-force command F(t) (kip) and a system file:
    A step excites the lightly damped servovalve mode (Section 5.1.2) and, in force
    control, slams the structure; the commands ``eft make-command`` writes are tapered to
    exactly 0 at both ends (Section 6.1.2 plays the file sample by sample);
-7. when ``actuator.stroke`` is given, the peak |x| of the expected response against half the
-   stroke (the piston starts centred, so it can travel +-stroke/2 before it hits an end
-   stop).  Appendix 3 does not list it, but an effective force that drives the structure
-   beyond the actuator's travel cannot be applied at all.
+7. the peak |x| of the expected response against the displacement interlock
+   (``[limits] displacement_interlock``; by default half the stroke ``actuator.stroke``: the
+   piston starts centred, so it can travel +-stroke/2 before it hits an end stop).
+   Appendix 3 does not list it, but an effective force that drives the structure beyond
+   the actuator's travel cannot be applied at all;
+8. with a flow table that marks extrapolated points (``eft identify flow``), the required
+   opening against the measured part of the table: beyond it the table is extrapolated
+   linearly, and above 60% opening that overstates the valve (Section 4.2.5).
 
 A limit exceeded is a verdict, not an error: :class:`CapacityCheck.passed` is False and the
 command line exits with code 1.  Bad input raises :class:`~eftcli.errors.EftError`.
@@ -34,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -66,6 +71,9 @@ class CheckItem:
         Time of the demand, s (``None`` for properties such as damping).
     rule : str
         The rule and its source.
+    group : str
+        What the row checks: ``"expected response"``, ``"command"``, ``"stability"``,
+        ``"signals"``, ``"rehearsal"`` or ``"DSP header"``.
     """
 
     name: str
@@ -75,15 +83,14 @@ class CheckItem:
     kind: str
     time: float | None
     rule: str
+    group: str = "expected response"
 
     @property
     def margin(self) -> float:
-        """Relative margin: (limit - value)/limit for ``"max"``, (value - limit)/limit for ``"min"``; < 0 fails."""
-        if self.kind == "max":
-            return (
-                (self.limit - self.value) / self.limit if math.isfinite(self.value) else -math.inf
-            )
-        return (self.value - self.limit) / self.limit
+        """Relative margin: (limit - value)/limit for ``"max"``, (value - limit)/limit for
+        ``"min"``; < 0 fails.  Against a limit of 0 it is the difference itself (-value for
+        ``"max"``, value for ``"min"``: a damping ratio of 3% has a margin of 0.03)."""
+        return margin(self.value, self.limit, self.kind)
 
     @property
     def passed(self) -> bool:
@@ -94,15 +101,36 @@ class CheckItem:
         """JSON-ready dictionary (an unbounded demand is written as the string ``"inf"``)."""
         return {
             "name": self.name,
-            "value": self.value if math.isfinite(self.value) else "inf",
-            "limit": self.limit,
+            "group": self.group,
+            "value": _number(self.value),
+            "limit": _number(self.limit),
             "unit": self.unit,
             "kind": self.kind,
             "time": self.time,
             "rule": self.rule,
-            "margin": self.margin if math.isfinite(self.margin) else "-inf",
+            "margin": _number(self.margin),
             "passed": self.passed,
         }
+
+
+def margin(value: float, limit: float, kind: str) -> float:
+    """Relative margin of ``value`` against ``limit`` (see :attr:`CheckItem.margin`)."""
+    if math.isnan(value) or math.isnan(limit):
+        return -math.inf
+    if kind == "max":
+        if not math.isfinite(value):
+            return -math.inf
+        if math.isinf(limit):
+            return math.inf
+        return -value if limit == 0 else (limit - value) / limit
+    return value if limit == 0 else (value - limit) / limit
+
+
+def _number(x: float) -> float | str:
+    # JSON has no inf/nan: written as text so a reader sees it was not a number
+    if isinstance(x, float) and not math.isfinite(x):
+        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    return x
 
 
 @dataclass(frozen=True)
@@ -125,6 +153,8 @@ class CapacityCheck:
         the force exceeds what the supply pressure can hold).
     flow_curve : str
         Source of the flow curve used (``"linear K_v"`` when none was given).
+    expected : eftcli.response.ExpectedResponse or None
+        The expected response the checks were made on.
     """
 
     items: tuple[CheckItem, ...]
@@ -133,6 +163,7 @@ class CapacityCheck:
     peak_displacement: float
     required_spool: np.ndarray
     flow_curve: str
+    expected: Any = None
 
     @property
     def passed(self) -> bool:
@@ -178,7 +209,32 @@ def required_spool(
     return x
 
 
-def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = None) -> CapacityCheck:
+def displacement_rule(cfg: SystemConfig) -> str:
+    """The rule of the displacement rows: the lab's interlock, or half the stroke by default."""
+    if cfg.given("limits.displacement_interlock") is not None:
+        return "the actuator's displacement interlock ([limits] displacement_interlock)"
+    return (
+        f"half the actuator stroke {cfg.require('actuator.stroke', _PURPOSE):g} in (piston centred "
+        "at the start; set [limits] displacement_interlock for the lab's interlock)"
+    )
+
+
+def measured_range(curve: FlowCurve) -> tuple[float, float] | None:
+    """Smallest and largest spool opening of the measured (not extrapolated) points of a
+    flow table, or ``None`` when the table marks no point as extrapolated."""
+    ext = curve.extrapolated
+    if ext.size != curve.npts or not ext.any() or ext.all():
+        return None
+    measured = curve.spool[~ext]
+    lo, hi = float(measured.min()), float(measured.max())
+    if lo >= 0 or hi <= 0:
+        return None
+    return lo, hi
+
+
+def check_capacity(
+    cfg: SystemConfig, force: Trace, flow: FlowCurve | None = None, *, expected=None
+) -> CapacityCheck:
     """Run the Appendix 3 capacity check of an effective-force command.
 
     Parameters
@@ -192,6 +248,8 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         The effective force command, kip.
     flow : FlowCurve, optional
         Identified no-load flow curve; default the linear K_v x_v (Eq. 3.45).
+    expected : eftcli.response.ExpectedResponse, optional
+        The expected response of ``cfg``'s structure under ``force``, when already computed.
 
     Returns
     -------
@@ -209,7 +267,7 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         curve_name = "linear K_v"
     else:
         curve, curve_name = flow, flow.provenance.source
-    resp = expected_response(cfg, force)
+    resp = expected_response(cfg, force) if expected is None else expected
     f = np.asarray(force.samples, dtype=float)
     t = force.times()
     f_peak, t_f = force.peak()
@@ -281,19 +339,39 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
             "a command must end at 0: the signal generator returns to 0 V after the last sample",
         ),
     )
-    stroke = cfg.optional("actuator.stroke")
-    if stroke is not None:
+    interlock = cfg.optional("limits.displacement_interlock")
+    if interlock is not None:
         k_d = int(np.argmax(np.abs(resp.displacement)))
         items = (
             *items,
             CheckItem(
                 "peak structural displacement",
                 float(abs(resp.displacement[k_d])),
-                stroke / 2.0,
+                interlock,
                 "in",
                 "max",
                 float(t[k_d]),
-                f"half the actuator stroke {stroke:g} in (piston centred at the start)",
+                displacement_rule(cfg),
+            ),
+        )
+    edges = measured_range(curve) if flow is not None else None
+    if edges is not None:
+        lo, hi = edges
+        ratio = np.where(xv >= 0, xv / hi, xv / lo)  # > 1 beyond the measured points
+        k_e = int(np.argmax(ratio))
+        side = hi if xv[k_e] >= 0 else lo
+        items = (
+            *items,
+            CheckItem(
+                "required spool opening within the measured flow table",
+                float(abs(xv[k_e])),
+                float(abs(side)),
+                "-",
+                "max",
+                float(t[k_e]),
+                f"{curve_name} is measured from {lo:g} to {hi:g} and extrapolated beyond "
+                "(Table A3.1); extrapolated flow above 60% opening overstates the valve "
+                "(Section 4.2.5), so the compensation and this check are not conservative there",
             ),
         )
     xv.setflags(write=False)
@@ -304,7 +382,16 @@ def check_capacity(cfg: SystemConfig, force: Trace, flow: FlowCurve | None = Non
         resp.peaks()["displacement"],
         xv,
         curve_name,
+        resp,
     )
 
 
-__all__ = ["CapacityCheck", "CheckItem", "check_capacity", "required_spool"]
+__all__ = [
+    "CapacityCheck",
+    "CheckItem",
+    "check_capacity",
+    "displacement_rule",
+    "margin",
+    "measured_range",
+    "required_spool",
+]

@@ -18,8 +18,8 @@ from dataclasses import asdict, dataclass
 
 from ..config import SystemConfig
 from ..constants import GPM
-from ..errors import ConfigError, OptionError
-from ..limits import FORCE_FRACTION, MAX_SPOOL_OPENING, VELOCITY_FRACTION
+from ..errors import ConfigError, FormatError, OptionError
+from ..limits import FLOW_GAIN_RATIO, FORCE_FRACTION, MAX_SPOOL_OPENING, VELOCITY_FRACTION
 
 _PURPOSE = "the compensation design (eft design compensation)"
 
@@ -137,6 +137,38 @@ def tracking_error(cfg: SystemConfig) -> float:
     )
     c_l = cfg.require("actuator.leakage", _PURPOSE)
     return 1.0 - g / (c_l + g)
+
+
+def check_flow_table(curve, cfg: SystemConfig, option: str = "--flow") -> float:
+    """Refuse a flow table whose initial slope disagrees with the system file's K_v.
+
+    The slope at the null point (:meth:`eftcli.flowtable.FlowCurve.initial_gain`) must lie
+    within :data:`eftcli.limits.FLOW_GAIN_RATIO` (0.7-1.3) times ``servovalve.flow_gain``
+    (Eq. 4.7); outside it the table is in other units (a table in gpm is 3.85 times too
+    small) or scaled, and the compensation, the rehearsal and the spool check built on it
+    would be off by that factor.
+
+    Returns
+    -------
+    float
+        The ratio, -.
+
+    Raises
+    ------
+    FormatError
+        Naming the table, the option, the ratio and the window.
+    """
+    k_v = cfg.require("servovalve.flow_gain", f"checking the flow table ({option})")
+    slope = float(curve.initial_gain())
+    ratio = slope / k_v
+    if not FLOW_GAIN_RATIO.contains(ratio):
+        raise FormatError(
+            f"{option} {curve.provenance.source}: the table's initial slope {slope:.4g} in^3/s is "
+            f"{ratio:.3g} times the system file's K_v = {k_v:.4g} in^3/s, outside "
+            f"{FLOW_GAIN_RATIO.low:g}-{FLOW_GAIN_RATIO.high:g}: a table in gpm (3.85x) or "
+            "scaled? flow must be in in^3/s, spool a fraction of full opening"
+        )
+    return ratio
 
 
 @dataclass(frozen=True)
@@ -374,6 +406,7 @@ def design_compensation(cfg: SystemConfig, delay: float | None = None) -> Compen
 
 
 __all__ = [
+    "check_flow_table",
     "COMPENSATION_UNITS",
     "Capacities",
     "CompensationDesign",

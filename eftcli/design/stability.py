@@ -10,7 +10,10 @@ which is linear in G_p: D(s) = D_0(s) + G_p D_1(s).
 
 The controller enters as its proportional gain only: the derivative gain G_d is left out
 of D(s), as in the Appendix 3 analysis that gives Eq. (4.9), so :attr:`GainResult.max_p_gain`
-is the thesis's quantity.  Because a D gain adds phase lead at the ~60 Hz servovalve mode,
+is the thesis's quantity.  The limit a lab must respect is that of the loop as it runs
+(PD controller, leakage, the DSP's start-up without compensation and the compensated loop:
+:mod:`eftcli.design.loop`); :attr:`GainResult.loop` holds it and :attr:`GainResult.stable`
+is its verdict.  Because a D gain adds phase lead at the ~60 Hz servovalve mode,
 :attr:`GainResult.max_p_gain_with_d_gain` repeats the roots analysis with the PD controller
 G_p + G_d s of the system file (D(s) = D_0(s) + (G_p + G_d s) D_1(s)), for information.  The maximum stable gain is where the
 first column of the Routh array (Section 2.3.3) first loses its sign as G_p grows; it is
@@ -239,7 +242,13 @@ class GainResult:
     poles : tuple of Pole
         Roots of D(s) at ``p_gain``.
     stable : bool
-        True when every pole at ``p_gain`` has a negative real part.
+        True when the loop as run is stable at ``p_gain``: the PD controller with the
+        system file's G_d, the leakage, the DSP's start-up without compensation and the
+        compensated loop (:attr:`loop`; the check ``eft check`` makes).  The poles and the
+        Routh array above are the Appendix 3 model's; :attr:`stable_p_only` is its verdict.
+    stable_p_only : bool
+        True when every pole of the P-only model (Appendix 3) at ``p_gain`` has a negative
+        real part.
     leakage : float
         Proportional leakage C_l used, in^3/s/ksi.
     crossing_frequency_hz : float
@@ -249,6 +258,10 @@ class GainResult:
         ``max_p_gain``, the Routh array or the poles (as in Appendix 3).
     max_p_gain_with_d_gain : float
         Maximum stable G_p with the PD controller G_p + G_d s (roots), for information, -.
+    loop : eftcli.design.loop.StabilityAssessment or None
+        The loop as run (:func:`eftcli.design.loop.assess_config`); its ``limit`` is the
+        P gain limit ``eft check`` applies.  ``None`` when the system file lacks the
+        compensation keys (the start-up loop alone is then in ``loop_startup_only``).
     """
 
     max_p_gain: float
@@ -263,14 +276,25 @@ class GainResult:
     crossing_frequency_hz: float
     d_gain: float
     max_p_gain_with_d_gain: float
+    stable_p_only: bool = False
+    loop: object = None
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary with the keys of the issue (poles as [real, imag] pairs, rad/s)."""
+        """JSON-ready dictionary (poles as [real, imag] pairs, rad/s).  ``p_gain_limit``,
+        ``p_gain_margin`` and ``stable`` are the loop as run (``eft check``); ``max_p_gain``,
+        the Routh array and the poles the P-only model of Appendix 3."""
+        loop = self.loop
         return {
             "max_p_gain": self.max_p_gain,
             "max_p_gain_roots": self.max_p_gain_roots,
             "p_gain": self.p_gain,
             "stable": self.stable,
+            "stable_p_only": self.stable_p_only,
+            "p_gain_limit": None if loop is None else loop.limit,
+            "p_gain_margin": None if loop is None else loop.margin,
+            "p_gain_limit_loop": None if loop is None else loop.binding,
+            "loop": None if loop is None else loop.to_dict(),
+            "loop_text": None if loop is None else loop.advice(),
             "leakage": self.leakage,
             "crossing_frequency_hz": self.crossing_frequency_hz,
             "d_gain": self.d_gain,
@@ -287,6 +311,8 @@ class GainResult:
 
 #: Units of the scalar keys of :meth:`GainResult.to_dict`.
 GAIN_UNITS = {
+    "p_gain_limit": "-",
+    "p_gain_margin": "-",
     "max_p_gain": "-",
     "max_p_gain_roots": "-",
     "p_gain": "-",
@@ -386,6 +412,25 @@ def max_p_gain(
     crossing = at_limit[np.argmax(at_limit.real)]
     g_d = cfg.require("controller.d_gain", _PURPOSE)
     g_with_d = max_p_gain_roots(model.with_d_gain(g_d)) if g_d > 0 else g_roots
+    from ..errors import MissingKeyError
+    from .loop import Compensator, assess, plant_model
+
+    plant = plant_model(cfg, leakage=leakage)
+    try:
+        comp = Compensator.from_config(cfg)
+    except MissingKeyError:
+        comp = None
+    loop = (
+        assess(
+            plant,
+            float(p_gain),
+            comp,
+            constant_leakage=cfg.require("actuator.constant_leakage", _PURPOSE),
+        )
+        if p_gain > 0
+        else None
+    )
+    stable_p_only = all(p.real < 0 for p in pl)
     return GainResult(
         max_p_gain=g_routh,
         max_p_gain_roots=g_roots,
@@ -394,11 +439,13 @@ def max_p_gain(
         routh_first_column=tuple(float(c) for c in table[:, 0]),
         routh_array=tuple(tuple(float(v) for v in row) for row in table),
         poles=tuple(pl),
-        stable=all(p.real < 0 for p in pl),
+        stable=loop.stable if loop is not None else stable_p_only,
         leakage=model.leakage,
         crossing_frequency_hz=float(abs(crossing) / (2 * math.pi)),
         d_gain=float(g_d),
         max_p_gain_with_d_gain=float(g_with_d),
+        stable_p_only=stable_p_only,
+        loop=loop,
     )
 
 
@@ -411,15 +458,22 @@ class LeakageCurve:
     leakage : numpy.ndarray
         C_l, in^3/s/ksi.
     max_p_gain : numpy.ndarray
-        Maximum stable G_p at each leakage (Routh), -.
+        Maximum stable G_p at each leakage (Routh, P only as in Fig. 7.2), -.
+    max_p_gain_as_run : numpy.ndarray or None
+        The limit of the loop as run at each leakage (PD controller, start-up and
+        compensated loops: :mod:`eftcli.design.loop`), -; ``None`` when not computed.
     """
 
     leakage: np.ndarray
     max_p_gain: np.ndarray
+    max_p_gain_as_run: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, list[float]]:
         """JSON-ready columns."""
-        return {"leakage": self.leakage.tolist(), "max_p_gain": self.max_p_gain.tolist()}
+        d = {"leakage": self.leakage.tolist(), "max_p_gain": self.max_p_gain.tolist()}
+        if self.max_p_gain_as_run is not None:
+            d["max_p_gain_as_run"] = self.max_p_gain_as_run.tolist()
+        return d
 
 
 def leakage_curve(cfg: SystemConfig, leakage: np.ndarray) -> LeakageCurve:
@@ -430,7 +484,20 @@ def leakage_curve(cfg: SystemConfig, leakage: np.ndarray) -> LeakageCurve:
             "leakage values must be a non-empty list of non-negative numbers (in^3/s/ksi)"
         )
     gains = np.array([_checked_max_gain(LinearModel.from_config(cfg, float(c))) for c in cl])
-    return LeakageCurve(cl, gains)
+    from ..errors import MissingKeyError
+    from .loop import Compensator, assess, plant_model
+
+    as_run = None
+    g_p = cfg.optional("controller.p_gain")
+    if g_p:
+        try:
+            comp = Compensator.from_config(cfg)
+        except MissingKeyError:
+            comp = None
+        as_run = np.array(
+            [assess(plant_model(cfg, leakage=float(c)), g_p, comp, advise=False).limit for c in cl]
+        )
+    return LeakageCurve(cl, gains, as_run)
 
 
 @dataclass(frozen=True)

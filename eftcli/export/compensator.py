@@ -95,7 +95,7 @@ def compensator_values(
     beyond: str = "clamp",
     level: float = 1.0,
     offset_time: float = OFFSET_AVERAGING_TIME.value,
-    command_gain: float = 1.0,
+    command_gain: float | None = None,
     spool_full_scale: float = SIGNAL_RANGE.value,
     delay: float | None = None,
     date: str | None = None,
@@ -103,6 +103,8 @@ def compensator_values(
     """Placeholder values of ``eft_compensator_params.c.in`` (see :func:`export_compensator`)."""
     from ..design.compensation import lead_coefficients, lead_time
 
+    if command_gain is None:
+        command_gain = cfg.require("compensation.command_factor", _PURPOSE)
     if mode not in MODES:
         raise OptionError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
     if beyond not in BEYOND:
@@ -174,7 +176,7 @@ def export_compensator(
     beyond: str = "clamp",
     level: float = 1.0,
     offset_time: float = OFFSET_AVERAGING_TIME.value,
-    command_gain: float = 1.0,
+    command_gain: float | None = None,
     spool_full_scale: float = SIGNAL_RANGE.value,
     delay: float | None = None,
     overwrite: bool = False,
@@ -201,8 +203,9 @@ def export_compensator(
         Compensation level, fraction.
     offset_time : float
         Time over which the initial offsets are averaged, s (10 s in Section 6.4).
-    command_gain : float
-        Factor on the command voltage (1.02 in Appendix 6, for constant leakage).
+    command_gain : float or None
+        Factor on the command voltage (1.02 in Appendix 6, for constant leakage); default
+        the system file's ``[compensation] command_factor``.
     spool_full_scale : float
         Spool signal at full opening, V.
     delay : float, optional

@@ -126,6 +126,8 @@ class SimulationSettings:
         Source of the plant's flow curve.
     command_gain : float
         Factor on the command passed to the controller (Appendix 6's ``cmd*1.02``), -.
+    startup : float
+        DSP start-up before the command (offset averaging, zero output; Appendix 6), s.
     """
 
     compensation: str
@@ -142,6 +144,7 @@ class SimulationSettings:
     compensator_flow: str
     plant_flow: str
     command_gain: float = 1.0
+    startup: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready settings (s, fraction)."""
@@ -262,6 +265,9 @@ def simulate(
     initial_displacement: float = 0.0,
     check_step: bool = False,
     command_gain: float = 1.0,
+    startup: float = 0.0,
+    initial_force: float = 0.0,
+    compensator_config=None,
 ) -> SimulationResult:
     """Simulate the test system under a command (Chapter 3 model, Section 6.4 compensation).
 
@@ -312,6 +318,19 @@ def simulate(
         leakages, Section 7.1.1).  The recorded ``command`` channel stays the command as
         given, so the tracking error is measured against the intended force.  Force
         control only; default 1 (the command passed unchanged).
+    startup : float
+        DSP start-up before the command, s (Appendix 6: 10 s, ``ii > 10/DT``; Section 6.4):
+        the command is played after it (the recorded channels include it, with the command
+        at 0), and for as many DSP samples the compensator only averages its inputs and
+        outputs 0 V, then removes those averages (the offsets).  Force control only; must be
+        a whole number of command steps.
+    initial_force : float
+        Initial actuator force A P_L, kip: a disturbance for the start-up loop to let decay
+        (stable) or grow (unstable); e.g. :data:`eftcli.limits.STARTUP_DISTURBANCE`.
+    compensator_config : SystemConfig or None
+        The system file the DSP's constants come from (area, gains, P_s, delay, alpha),
+        when the plant differs from what the compensator assumes (``eft check --robust``
+        corners); default ``cfg``.
 
     Raises
     ------
@@ -329,12 +348,30 @@ def simulate(
     if compensation != "none" and control != "force":
         raise OptionError("velocity feedback compensation needs force control")
     comp_curve = compensator_flow if compensator_flow is not None else flow
-    dsp = DspParams.from_config(cfg, comp_curve, compensation, level=level, delay=delay)
+    dsp_cfg = cfg if compensator_config is None else compensator_config
+    dsp = DspParams.from_config(dsp_cfg, comp_curve, compensation, level=level, delay=delay)
     if compensation != "none" and p_gain is not None:
         dsp = replace(dsp, p_gain=float(p_gain))
     noise = noise or SensorNoise()
     period = dsp.sample_period
     samples, cmd_dt = _command_trace(command, control)
+    pad = 0
+    if startup:
+        if control != "force":
+            raise OptionError("a DSP start-up (--startup) applies to force control only")
+        pad = int(round(startup / cmd_dt))
+        if not (math.isfinite(startup) and startup > 0) or abs(pad * cmd_dt - startup) > 1e-9:
+            raise OptionError(
+                f"start-up (--startup) must be a positive multiple of the command step "
+                f"{cmd_dt:g} s, got {startup!r} s"
+            )
+        if abs(period * round(startup / period) - startup) > 1e-9:
+            raise OptionError(
+                f"start-up {startup:g} s must be a whole number of DSP periods {period:g} s"
+            )
+        samples = np.concatenate([np.zeros(pad), samples])
+        if compensation != "none":
+            dsp = replace(dsp, startup_samples=int(round(startup / period)))
     if not (math.isfinite(command_gain) and command_gain > 0):
         raise OptionError(
             f"command gain (--command-gain) must be a positive factor, got {command_gain!r}"
@@ -366,6 +403,10 @@ def simulate(
         dsp_noise[:, 2] = noise.spool * rng.standard_normal(nper + 1)
     y0 = np.zeros(5)
     y0[0] = float(initial_displacement)
+    if initial_force:
+        if not math.isfinite(initial_force) or control != "force":
+            raise OptionError("an initial force disturbance needs force control and a finite value")
+        y0[2] = float(initial_force) / plant.area
 
     def run_at(nsub_: int, every: int) -> tuple[np.ndarray, int]:
         n_out = (nper * nsub_) // every + 1
@@ -386,7 +427,7 @@ def simulate(
             nper,
             every,
             y0.copy(),
-            np.zeros((7, 5)),
+            np.zeros((8, 5)),
             dsp_noise,
             out,
             None if control == "force" else np.zeros(1),
@@ -443,7 +484,9 @@ def simulate(
         compensation=compensation,
         level=float(level) if compensation != "none" else 0.0,
         delay=(
-            float(delay) if delay is not None else cfg.require("servovalve.delay", "compensation")
+            float(delay)
+            if delay is not None
+            else dsp_cfg.require("servovalve.delay", "compensation")
         )
         if compensation != "none"
         else 0.0,
@@ -460,6 +503,7 @@ def simulate(
         else "none",
         plant_flow=flow.provenance.source if flow is not None else "linear K_v",
         command_gain=float(command_gain),
+        startup=pad * cmd_dt,
     )
     return SimulationResult(run, settings, plant, dsp, nsat, check)
 

@@ -21,17 +21,22 @@ inside the simulator, so this is the single implementation of the algorithm.
 
 Two parts of the Appendix 6 listing are not modelled here:
 
-* **Offset removal.**  The DSP averages its four inputs (command, velocity, spool, load)
-  over the first 10 s with zero force command and subtracts these averages from every later
-  sample (``adc_i_i``; Section 6.4: the spool signal "always contained offsets", and the sign
-  of x_v decides the load-pressure correction).  The simulated sensors have no offsets (their
-  noise has zero mean), so the simulation starts operating at t = 0 without the 10-s
-  averaging period, and a real sensor offset, which would flip the sign test near
-  x_v = 0 and bias the compensation, is not represented.
+How the simulator treats the rest of the Appendix 6 listing:
+
+* **Start-up and offset removal.**  The DSP averages its four inputs (command, velocity,
+  spool, load) over the first 10 s, outputting 0 V (so the servo-controller holds the
+  actuator in force control with zero command and no compensation), and subtracts these
+  averages from every later sample (``adc_i_i``; Section 6.4: the spool signal "always
+  contained offsets").  A simulation given ``startup`` (s; ``eft simulate`` and ``eft check``
+  use :data:`eftcli.limits.OFFSET_AVERAGING_TIME`) does the same: :attr:`DspParams.startup_samples`
+  DSP samples of averaging with zero output, the command played after them, the averages
+  removed from the velocity, spool and force samples afterwards.  The simulated sensors have
+  no offsets of their own (their noise has zero mean), so a real offset, which would flip
+  the sign test near x_v = 0, is not represented.
 * **Command factor.**  The listing writes ``dac_1 = spool*Kfix + cmd*1.02``: the command is
   passed on 2% larger, offsetting small constant leakages (Section 7.1.1).  Here the
-  command passes through unchanged unless the simulation is given a ``command_gain``
-  (``eft simulate --command-gain 1.02`` mirrors the listing; default 1).
+  command is multiplied by the simulation's ``command_gain`` (default 1; the system file's
+  ``[compensation] command_factor`` in ``eft simulate`` and ``eft check``).
 """
 
 from __future__ import annotations
@@ -73,6 +78,9 @@ class DspParams:
         DSP sample period T, s.
     lead_time : float
         T_ld used for the coefficients, s.
+    startup_samples : int
+        DSP samples of offset averaging before the compensation acts (output 0 meanwhile;
+        Appendix 6), -.
     """
 
     mode: str
@@ -89,6 +97,7 @@ class DspParams:
     c_out: float
     sample_period: float
     lead_time: float
+    startup_samples: int = 0
 
     @classmethod
     def from_config(
@@ -175,6 +184,7 @@ class DspParams:
                 self.c_cur,
                 self.c_in,
                 self.c_out,
+                float(self.startup_samples),
             ]
         )
 
@@ -195,6 +205,7 @@ class DspParams:
             "lead_time": self.lead_time,
             "lead_coefficients": {"c_cur": self.c_cur, "c_in": self.c_in, "c_out": self.c_out},
             "sample_period": self.sample_period,
+            "startup_samples": self.startup_samples,
             "flow_curve": {"spool": list(self.flow_spool), "flow": list(self.flow_flow)},
         }
 

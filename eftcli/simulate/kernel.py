@@ -56,6 +56,7 @@ _VALVE, _TAU, _KVP, _AV, _K3, _XVMAX, _KS, _GP, _GD, _CONV, _CONTROL, _LOAD = (
 
 # DSP parameter indices (must match eftcli.simulate.dsp.DspParams.packed)
 _D_MODE, _D_LEVEL, _D_AREA, _D_GP, _D_KS, _D_PS, _D_KV, _D_CCUR, _D_CIN, _D_COUT = range(10)
+_D_START = 10  # DSP samples of offset averaging before the compensation acts (Appendix 6)
 
 VLIM = SIGNAL_RANGE.value  # V, limit check of Fig. 3.3 (a float global numba freezes)
 
@@ -327,9 +328,17 @@ def simulate_kernel(
     noise : (nper, 3) sensor noise added to the DSP's samples of force (kip), velocity
     (in/s) and spool (fraction).  out : (n_out, 9) receives, every ``out_every`` steps,
     [command, force, x, x', x'', x_v, P_L, V_c, v].  Returns (status, #saturated, #out).
+
+    The DSP's start-up (Appendix 6, ``ii > 10/DT``): for its first ``dp[_D_START]`` samples
+    it only sums its inputs and outputs 0 V; afterwards it subtracts their averages (the
+    offsets) from every sample it compensates.  work : (8, 5), row 7 holds those offsets.
     """
     h = period / nsub
     k1, k2, k3, k4, yt, aux, dstate = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    offsets = work[7]
+    for i in range(5):
+        offsets[i] = 0.0
+    n_start = dp[_D_START]
     dstate[0] = 0.0
     dstate[1] = 0.0
     xc, zc = 0.0, 0.0
@@ -372,10 +381,27 @@ def simulate_kernel(
                     x_k = prm[_KS] * v
                     x_k = 1.0 if x_k > 1.0 else (-1.0 if x_k < -1.0 else x_k)
                 nz = noise[kp]
-                vnew, s = dsp_step(
-                    dp, cfs, cfq, dstate, u_k, y[1] + nz[1], x_k + nz[2], f_k + nz[0]
-                )
-                nsat += s
+                vel_k, spo_k, f_k = y[1] + nz[1], x_k + nz[2], f_k + nz[0]
+                if kp < n_start:  # offset averaging: sum the inputs, output nothing
+                    offsets[0] += vel_k
+                    offsets[1] += spo_k
+                    offsets[2] += f_k
+                    if kp + 1 >= n_start:
+                        for i in range(3):
+                            offsets[i] /= n_start
+                    vnew = 0.0
+                else:
+                    vnew, s = dsp_step(
+                        dp,
+                        cfs,
+                        cfq,
+                        dstate,
+                        u_k,
+                        vel_k - offsets[0],
+                        spo_k - offsets[1],
+                        f_k - offsets[2],
+                    )
+                    nsat += s
                 jump = vnew - vc
                 # D gain on the held compensation step: an impulse G_d * jump in v (Eq. 3.1)
                 if valve == 0.0:

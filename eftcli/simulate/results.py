@@ -11,7 +11,12 @@ import numpy as np
 
 from ..config import SystemConfig
 from ..data import Trace
-from ..limits import MAX_END_FORCE
+from ..limits import (
+    MAX_END_FORCE,
+    MAX_SPOOL_OPENING,
+    MAX_STARTUP_GROWTH,
+    STARTUP_DISTURBANCE,
+)
 from .core import SimulationResult
 
 #: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
@@ -115,6 +120,12 @@ class SimulationSummary:
         Present when the expected response was computed.
     expected_note : str
         Why the expected response is absent (empty when present).
+    startup : float
+        DSP start-up rehearsed before the command (no compensation, Appendix 6), s.
+    startup_growth : float
+        Peak |force| in the start-up's last second over the initial disturbance
+        (:data:`eftcli.limits.STARTUP_DISTURBANCE`), -: above 1 the uncompensated loop is
+        unstable (0 without a start-up).
     """
 
     rms_tracking_error: float
@@ -133,6 +144,8 @@ class SimulationSummary:
     step_warning: str
     expected: ExpectedComparison | None
     expected_note: str
+    startup: float = 0.0
+    startup_growth: float = 0.0
 
     def to_dict(self) -> dict:
         """JSON-ready summary (units in :data:`SUMMARY_UNITS`)."""
@@ -161,6 +174,8 @@ SUMMARY_UNITS = {
     "peak_velocity_expected": "in/s",
     "peak_velocity_simulated": "in/s",
     "rms_displacement_error": "in",
+    "startup": "s",
+    "startup_growth": "-",
 }
 
 
@@ -171,8 +186,8 @@ def expected_comparison(cfg, result: SimulationResult, command: Trace) -> Expect
 
     exp = expected_response(cfg, command)
     run = result.run
-    t = run.times()
-    xd = np.interp(t, exp.time, exp.displacement)
+    t = run.times() - result.settings.startup  # the command starts after the DSP start-up
+    xd = np.interp(t, exp.time, exp.displacement, left=0.0)
     sim_x = run.channels["displacement"]
     return ExpectedComparison(
         peak_displacement_expected=float(np.max(np.abs(exp.displacement))),
@@ -219,6 +234,13 @@ def summarize(
             note = "expected response unavailable: eftcli.response is not installed"
     else:
         note = "expected response not requested"
+    t0 = result.settings.startup
+    growth = 0.0
+    if t0 > 0 and result.settings.control == "force":
+        t = result.run.times()
+        last = (t >= t0 - 1.0) & (t < t0)
+        if last.any():
+            growth = float(np.max(np.abs(ch["force"][last]))) / STARTUP_DISTURBANCE.value
     return SimulationSummary(
         rms_tracking_error=float(np.sqrt(np.mean(err**2))),
         peak_tracking_error=float(np.max(np.abs(err))),
@@ -238,33 +260,44 @@ def summarize(
         step_warning=command_steps(command),
         expected=exp,
         expected_note=note,
+        startup=t0,
+        startup_growth=growth,
     )
 
 
 def command_steps(command: Trace) -> str:
-    """Describe the steps of a force command that does not start or end at zero.
+    """Describe the steps of a force command: at its ends, or jumps anywhere inside it.
 
     Returns
     -------
     str
         Empty when ``|first|`` and ``|last|`` are at most
-        :data:`eftcli.limits.MAX_END_FORCE` (kip);
-        else one line naming the file and the offending value(s).
+        :data:`eftcli.limits.MAX_END_FORCE` (kip) and no sample-to-sample change is faster
+        than a command within the compensation band can be
+        (:func:`eftcli.force_commands.command_content`); else one line naming the file and
+        the offending value(s) or time.
     """
+    from ..force_commands import command_content
+
     s = command.samples
+    src = command.provenance.source
     parts = [
         f"{where} at {v:.6g} kip"
         for where, v in (("starts", float(s[0])), ("ends", float(s[-1])))
         if abs(v) > MAX_END_FORCE.value
     ]
-    if not parts:
-        return ""
-    return (
-        f"{command.provenance.source}: the command {' and '.join(parts)}, not at zero "
-        f"(limit {MAX_END_FORCE.value:g} kip): a force step (from rest at the start, back to 0 V "
-        "when the signal generator stops at the end) that excites the servovalve mode and "
-        "slams the structure"
-    )
+    out = []
+    if parts:
+        out.append(
+            f"{src}: the command {' and '.join(parts)}, not at zero "
+            f"(limit {MAX_END_FORCE.value:g} kip): a force step (from rest at the start, back to "
+            "0 V when the signal generator stops at the end) that excites the servovalve mode "
+            "and slams the structure"
+        )
+    jump = command_content(command).jump_warning(src)
+    if jump:
+        out.append(jump)
+    return "; ".join(out)
 
 
 @dataclass(frozen=True)
@@ -362,19 +395,31 @@ def rehearsal_warnings(cfg: SystemConfig, summary: dict, *, linear_flow: bool) -
         of the peak command.
     """
     out = []
+    growth = summary.get("startup_growth") or 0.0
+    if growth > MAX_STARTUP_GROWTH.value:
+        out.append(
+            f"the force grows {growth:.3g} times over the {summary.get('startup', 0):g} s DSP "
+            "start-up (no compensation, Appendix 6): the uncompensated loop is unstable at this "
+            "P gain (eft design gain, eft check)"
+        )
     if linear_flow:
         out.append(
             "no --flow: the plant and the compensator used the linear Q = K_v x_v (Eq. 3.45); "
             "spool demand at large openings is understated - give the identified flow table"
         )
     spool = summary.get("peak_spool")
-    if spool is not None and spool > 0.6:
+    if spool is not None and spool > MAX_SPOOL_OPENING.value:
         out.append(f"peak spool opening {spool:.2f} exceeds the 60% limit of Appendix 3")
-    stroke = cfg.optional("actuator.stroke")
+    interlock = cfg.optional("limits.displacement_interlock")
+    what = (
+        f"the {interlock:g} in displacement interlock ([limits])"
+        if cfg.given("limits.displacement_interlock") is not None
+        else f"half the {cfg.optional('actuator.stroke') or 0:g} in stroke"
+    )
     for key in ("peak_displacement_simulated", "peak_displacement_expected"):
         x = summary.get(key)
-        if stroke is not None and x is not None and x > stroke / 2:
-            out.append(f"{key.replace('_', ' ')} {x:.3g} in exceeds half the {stroke:g} in stroke")
+        if interlock is not None and x is not None and x > interlock:
+            out.append(f"{key.replace('_', ' ')} {x:.3g} in exceeds {what}")
     err, peak = summary.get("peak_tracking_error"), summary.get("peak_command")
     if err is not None and peak and err > 0.1 * peak:
         out.append(

@@ -60,9 +60,24 @@ double exec_time;    /* execution time */
 /* sample counter of isr_t1(): the listing uses ii but the printed header omits it */
 long ii;
 
-/* system constants for the listing's main(), from the system file:
-*   Ks = 0.1 1/V, Gp = 0.8059, A = 12.73 in^2, CF = 0.25 V/kip,
-*   Ps = 2.65 ksi */
+/* System constants the listing hard-codes, from the system file.  The printed main()
+*  sets Ks = 0.1; Gp = 1.0012; A = 12.73; CF = 0.25; Ps = 2.65; and isr_t1() passes the
+*  command on as cmd*1.02: left unedited, the DSP compensates for those values whatever the
+*  servo-controller is set to.  Replace these six lines of eft_nonlinear.c (or apply the
+*  sed script that `eft export header --sed FILE` writes):
+*    Ks = 0.1;                      ->  Ks = EFT_KS;
+*    Gp = 1.0012;                   ->  Gp = EFT_GP;
+*    A = 12.73;                     ->  A = EFT_A;
+*    CF = 0.25;                     ->  CF = EFT_CF;
+*    Ps = 2.65;                     ->  Ps = EFT_PS;
+*    dac_1 = spool*Kfix+cmd*1.02;   ->  dac_1 = spool*Kfix+cmd*EFT_CMD_FACTOR;
+*  `eft check --header` compares these values with the system file. */
+#define EFT_KS 0.1 /* servovalve gain K_s, 1/V */
+#define EFT_GP 0.8059 /* controller P gain G_p, - */
+#define EFT_A 12.73 /* actuator piston area A, in^2 */
+#define EFT_CF 0.25 /* load conversion factor C_F, V/kip */
+#define EFT_PS 2.65 /* supply pressure P_s, ksi */
+#define EFT_CMD_FACTOR 1.0 /* factor on the command passed on, - */
 
 /* coefficients of nonlinear flow curve (flow in^3/s, spool fraction) */
 double Xflow[MAXPTS] = {-536.2, -508.2, -480.2, -452.3, -419.9, -377.1,
