@@ -178,10 +178,14 @@ LEAKAGE_SPREAD = Window(
     "Eq. 4.8, Section 4.5",
     "leakage between 0.73 and 1.45 times the system file's C_l (4-8 about 5.5)",
 )
-#: Initial load-pressure disturbance of the rehearsed start-up, as a force (1 lbf): an
-#: unstable loop grows from it, a stable one lets it decay (the real loop starts from noise).
+#: Initial load-pressure disturbance of the rehearsed start-up, as a force: an unstable loop
+#: grows from it, a stable one lets it decay (the real loop starts from noise and switch-on
+#: transients; Section 6.6.3 saw a 1-kip, 64-Hz oscillation start "by some random input").
+#: Coulomb friction holds oscillations much smaller than itself, so the rehearsal starts
+#: from ten times the structure's friction when that is larger
+#: (:func:`eftcli.simulate.startup_disturbance`).
 STARTUP_DISTURBANCE = Limit(
-    0.001, "kip", "eftcli", "the rehearsed start-up begins from a 1 lbf force disturbance"
+    0.05, "kip", "eftcli", "the rehearsed start-up begins from a 50 lbf force disturbance"
 )
 #: Growth of the force oscillation over the rehearsed start-up (last second against the
 #: disturbance): above 1 the uncompensated loop is unstable.

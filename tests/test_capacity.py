@@ -151,3 +151,32 @@ def test_a_step_at_either_end_of_the_command_fails(sdof_system):
     items = by_name(check_capacity(cfg, Trace(f, base.dt, "kip")))
     assert not items["force at command start"].passed
     assert items["force at command end"].passed
+
+
+def test_required_spool_beyond_the_measured_table_fails(sdof_system):
+    """An identified table marks the points no run covered (Table A3.1 extrapolates beyond
+    them): a required opening there fails, even below the 60% limit."""
+    cfg = load_system(sdof_system)
+    t42 = FlowCurve.thesis_table_4_2()
+    measured_to_03 = FlowCurve(t42.spool, t42.flow, np.abs(t42.spool) > 0.3 + 1e-9)
+    r = check_capacity(cfg, sweep(2.0), measured_to_03)
+    item = by_name(r)["required spool opening within the measured flow table"]
+    assert item.limit == pytest.approx(0.3) and item.value > 0.3 and not item.passed
+    assert by_name(r)["required spool opening"].passed  # below 60%
+    r2 = check_capacity(cfg, sweep(2.0), t42)  # Table 4.2: measured to 0.8
+    assert by_name(r2)["required spool opening within the measured flow table"].passed
+    # without extrapolation marks (or without a table) there is no such row
+    assert "required spool opening within the measured flow table" not in by_name(
+        check_capacity(cfg, sweep(1.0), FlowCurve(t42.spool, t42.flow))
+    )
+
+
+def test_displacement_interlock_of_the_system_file(sdof_system):
+    from pathlib import Path
+
+    text = Path(sdof_system).read_text() + "\n[limits]\ndisplacement_interlock = 1.0\n"
+    import tomllib
+
+    cfg = from_dict(tomllib.loads(text))
+    item = by_name(check_capacity(cfg, sweep(0.5)))["peak structural displacement"]
+    assert item.limit == 1.0 and "interlock" in item.rule

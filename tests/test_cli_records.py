@@ -216,3 +216,61 @@ def test_config_check(sdof_system, tmp_path):
     bad.write_text("[structure]\nmass = -1\n")
     res = runner.invoke(app, ["config", "check", str(bad)])
     assert res.exit_code == 2 and "[structure] mass must be positive" in res.output
+
+
+def test_make_command_refuses_unusual_inputs_and_the_actuators_reach(tmp_path, sdof_system):
+    rec = _at2(tmp_path)
+    out = tmp_path / "c.txt"
+    cases = [
+        (["--weight", "15500"], "weight"),  # a weight in lb
+        (["--weight", "10", "--scale", "1e5"], "--scale"),
+        (["--weight", "10", "--pga", "20"], "--pga"),
+        # 0.2 g x 250 = 50 g on the 15.5 kip cart: far beyond the 35 kip actuator
+        (["--config", str(sdof_system), "--scale", "99"], "actuator capacity 35 kip"),
+    ]
+    for args, word in cases:
+        res = runner.invoke(app, ["make-command", str(rec), *args, "--out", str(out)])
+        assert res.exit_code == 2 and word in res.output and "--allow-unusual" in res.output
+        assert not out.exists()
+        ok = runner.invoke(
+            app, ["make-command", str(rec), *args, "--allow-unusual", "--out", str(out)]
+        )
+        assert ok.exit_code == 0, ok.output
+        out.unlink()
+    # Within the capacity but beyond half of it (Appendix 3): written, with a warning.
+    half = runner.invoke(
+        app, ["make-command", str(rec), "--config", str(sdof_system), "--pga", "1.5", "--out",
+              str(tmp_path / "h.txt")]
+    )  # fmt: skip
+    assert half.exit_code == 0 and "eft check will fail" in half.output
+
+
+def test_make_command_warns_when_scale_misses_the_records_peak(tmp_path):
+    # a 0.005 s record: its peak at 0.015 s falls between the 0.002 s points
+    p = tmp_path / "acc.txt"
+    p.write_text("0\n0\n0\n0.3\n0\n0\n0\n0\n")
+    out = tmp_path / "c.txt"
+    args = ["make-command", str(p), "--weight", "10", "--units", "g", "--record-dt", "0.005"]
+    res = runner.invoke(app, [*args, "--scale", "1", "--taper", "0", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "20% below the scaled record's strongest sample" in res.output
+    res = runner.invoke(app, [*args, "--pga", "0.3", "--taper", "0", "--out", str(out), "--force"])
+    assert res.exit_code == 0 and "below the scaled record" not in res.output
+
+
+def test_show_warns_of_a_jump_and_of_content_above_20_hz(tmp_path):
+    from eftcli.data import Trace
+    from eftcli.force_commands import write_command
+
+    t = np.arange(0, 1.0 + 1e-9, 0.002)
+    sq = np.sign(np.sin(2 * np.pi * 20 * t + 1e-9))
+    sq[0] = sq[-1] = 0.0
+    p = tmp_path / "sq.txt"
+    write_command(p, Trace(sq, 0.002, "kip"), "square wave")
+    res = runner.invoke(app, ["show", str(p)])
+    assert res.exit_code == 0
+    assert "jumps at" in res.output and "above 20 Hz" in res.output
+    smooth = tmp_path / "sine.txt"
+    write_command(smooth, Trace(np.sin(2 * np.pi * 2 * t), 0.002, "kip"), "sine")
+    res = runner.invoke(app, ["show", str(smooth)])
+    assert res.exit_code == 0 and "warning" not in res.output

@@ -133,3 +133,30 @@ def test_consistency_of_valve_gain():
     assert consistency(ok) == []
     off = from_dict({"servovalve": {"gain": 0.5, "lvdt_gain": 90.91, "max_stroke": 0.11}})
     assert "imply" in consistency(off)[0]
+
+
+def test_limits_and_uncertainty_tables(sdof_system):
+    cfg = load_system(sdof_system)
+    # defaults: the interlocks are half the stroke and the capacity; the leakage range is
+    # Eq. 4.8's 4-8 about the 5.5 of Section 4.5, scaled to the file's C_l
+    assert cfg.require("limits.displacement_interlock") == 5.0
+    assert cfg.require("limits.force_interlock") == 35.0
+    assert cfg.require("uncertainty.leakage_min") == pytest.approx(4.0)
+    assert cfg.require("uncertainty.leakage_max") == pytest.approx(8.0)
+    assert cfg.require("compensation.command_factor") == 1.0
+    given = from_dict(
+        {
+            "actuator": {"stroke": 10.0, "capacity": 35.0},
+            "limits": {"displacement_interlock": 4.0, "force_interlock": 20.0},
+            "uncertainty": {"supply_pressure": 0.04},
+        }
+    )
+    assert given.require("limits.displacement_interlock") == 4.0
+    assert given.require("limits.force_interlock") == 20.0
+    assert given.require("uncertainty.supply_pressure") == 0.04
+    for spec in (*SCHEMA["limits"].values(), *SCHEMA["uncertainty"].values()):
+        assert spec.unit and spec.meaning and spec.source
+    with pytest.raises(ConfigError, match=r"\[uncertainty\] supply_pressure = 4 is beyond"):
+        from_dict({"uncertainty": {"supply_pressure": 4.0}})  # percent typed for a fraction
+    with pytest.raises(ConfigError, match="unknown key"):
+        from_dict({"limits": {"velocity": 30.0}})

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
@@ -37,6 +39,7 @@ APPENDIX3 = {
     "controller": {"p_gain": 0.8059, "force_conversion": 0.25},
 }
 THESIS_PRINTED = 0.711336  # Appendix 3, Solve[d1 == 0, Gp]; Eq. (4.9): G_p <= 0.71
+CART = Path(__file__).resolve().parents[1] / "pipelines" / "sdof-cart" / "system.toml"
 
 
 def cfg(**servovalve):
@@ -213,3 +216,22 @@ def test_d_gain_is_left_out_of_the_routh_analysis_as_in_appendix3():
         d0 + 0.5 * d1 + 0.0002 * np.append(d1[1:], 0.0),
         rtol=1e-12,
     )
+
+
+def test_stable_is_the_loop_as_run_and_the_p_only_verdict_is_kept():
+    """The cart's 0.8059 is beyond the P-only limit 0.718 (Appendix 3) but within the limit of
+    the loop as run (PD controller with G_d = 0.2 ms: Section 4.5's "0.8 was used")."""
+    from eftcli.config import load_system
+
+    r = max_p_gain(load_system(CART))
+    assert r.max_p_gain == pytest.approx(0.7183, abs=1e-4) and not r.stable_p_only
+    assert r.stable and r.loop.limit == pytest.approx(r.max_p_gain_with_d_gain, rel=1e-8)
+    d = r.to_dict()
+    assert d["stable"] is True and d["stable_p_only"] is False
+    assert d["p_gain_limit"] == pytest.approx(0.8746, abs=1e-4)
+    assert d["p_gain_margin"] == pytest.approx((0.8746 - 0.8059) / 0.8746, abs=1e-3)
+    assert "margin of 7.9%" in d["loop_text"]
+    # Fig. 7.2 with the loop as run beside the P-only curve: both rise with the leakage
+    c = leakage_curve(load_system(CART), parse_range("4:8:2"))
+    assert np.all(np.diff(c.max_p_gain_as_run) > 0)
+    assert np.all(c.max_p_gain_as_run > c.max_p_gain)

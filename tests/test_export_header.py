@@ -354,3 +354,117 @@ def test_export_header_refuses_bad_flow_files_and_writes_nothing(tmp_path, defec
     with pytest.raises(FormatError, match="flow.csv"):
         export_header(read_flow_table(csv), cfg(), out)
     assert not out.exists() and list(tmp_path.iterdir()) == [csv]
+
+
+# -- the constants main() hard-codes: defines, the patched listing, the sed script -----------
+def _patched_cfg():
+    data = {t: dict(v) for t, v in SYSTEM.items()}
+    data["compensation"]["command_factor"] = 1.05  # not the listing's 1.02
+    return from_dict(data)
+
+
+def test_header_defines_what_main_hard_codes_and_the_lines_to_replace():
+    text = render_header(FlowCurve.thesis_table_4_2(), _patched_cfg(), date=DATE)
+    for define, value in (
+        ("EFT_KS", 0.1),
+        ("EFT_GP", 0.8059),
+        ("EFT_A", 12.73),
+        ("EFT_CF", 0.25),
+        ("EFT_PS", 2.65),
+        ("EFT_CMD_FACTOR", 1.05),
+    ):
+        m = re.search(rf"#define {define} (\S+)", text)
+        assert m is not None and float(m.group(1)) == value, define
+    assert "Gp = 1.0012;                   ->  Gp = EFT_GP;" in text
+
+
+def test_patch_listing_replaces_exactly_the_hard_coded_constants(thesis):
+    from eftcli.export.header import patch_listing
+
+    listing = listing_from_thesis(thesis)
+    patched = patch_listing(listing)
+    for old in ("Gp = 1.0012;", "Ks = 0.1;", "A = 12.73;", "CF = 0.25;", "Ps = 2.65;", "cmd*1.02"):
+        assert old in listing and old not in patched
+    assert "Gp = EFT_GP;" in patched and "cmd*EFT_CMD_FACTOR;" in patched
+    assert "Kfix = 1/Ks/Gp;" in patched  # the rest of main() is untouched
+    assert len(patched.splitlines()) == len(listing.splitlines())
+    with pytest.raises(FormatError, match="Gp"):
+        patch_listing(listing.replace("Gp = 1.0012;", "Gp = 1.0012;\nGp = 1.0;"))
+
+
+@pytest.mark.skipif(shutil.which("sed") is None, reason="sed not available")
+def test_sed_script_makes_the_same_edits(tmp_path, thesis):
+    from eftcli.export.header import patch_listing, sed_script
+
+    (tmp_path / "eft.sed").write_text(sed_script())
+    (tmp_path / "eft_nonlinear.c").write_text(listing_from_thesis(thesis))
+    out = subprocess.run(
+        ["sed", "-f", "eft.sed", "eft_nonlinear.c"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout == patch_listing(listing_from_thesis(thesis))
+
+
+@needs_gcc
+def test_listing_built_with_the_exported_header_uses_the_system_files_gains(tmp_path, thesis):
+    """The printed listing, patched with the header's defines, compensates with the system
+    file's G_p (0.8059) and command factor (1.05), not the printed 1.0012 and 1.02."""
+    from eftcli.export.header import patch_listing
+    from eftcli.simulate.dsp import DspParams, compensation_series
+
+    cfg = _patched_cfg()
+    curve = FlowCurve.thesis_table_4_2()
+    (tmp_path / "eft_nonlinear.h").write_text(render_header(curve, cfg, date=DATE))
+    (tmp_path / "eft_nonlinear.c").write_text(patch_listing(listing_from_thesis(thesis)))
+    _gcc(
+        ["-std=c99", "-Wall", "-Werror", "-Wno-main", "-Wno-unused-variable"]
+        + ["-I", str(tmp_path), "-I", str(APPENDIX6), "eft_nonlinear.c", "-o", "patched", "-lm"],
+        tmp_path,
+    )
+    n0, n1, io = 20000, 2000, 10.0
+    t = np.arange(n1) * 0.0005
+    cmd_kip = 2.0 * np.sin(2 * np.pi * 1.5 * t)
+    vel = 20.0 * np.sin(2 * np.pi * 1.5 * t + 0.7)
+    spool = 0.3 * np.sin(2 * np.pi * 1.5 * t + 0.8)
+    spool = np.where(np.abs(spool) < 1e-3, 1e-3, spool)
+    force = 3.0 * np.sin(2 * np.pi * 1.5 * t + 0.2)
+    body = np.column_stack([0.25 * cmd_kip / io, 0.195672 * vel / io, spool, 0.25 * force / io])
+    adc = np.vstack([np.zeros((n0, 4)), body])
+    stdin = f"{adc.shape[0]}\n" + "\n".join(" ".join(_c(v) for v in row) for row in adc) + "\n"
+    run = subprocess.run(
+        [str(tmp_path / "patched")], input=stdin, capture_output=True, text=True, cwd=tmp_path
+    )
+    assert run.returncode == 0, run.stderr
+    dac = np.array(run.stdout.split(), float)[n0:]
+
+    def reference(p_gain, factor):
+        p = DspParams.from_config(cfg, curve, "nonlinear")
+        from dataclasses import replace
+
+        vc = compensation_series(replace(p, p_gain=p_gain), cmd_kip, vel, spool, force)
+        return (vc.compensation + factor * 0.25 * cmd_kip) / io
+
+    expected = reference(0.8059, 1.05)
+    np.testing.assert_allclose(dac, expected, rtol=1e-9, atol=1e-12 * np.max(np.abs(expected)))
+    printed = reference(1.0012, 1.02)  # what the unedited listing would output
+    assert np.max(np.abs(dac - printed)) > 0.05 * np.max(np.abs(printed))
+
+
+def test_header_disagreements_lists_each_value(tmp_path):
+    from eftcli.export.header import export_header, header_disagreements
+
+    curve = FlowCurve.thesis_table_4_2()
+    out = tmp_path / "eft_nonlinear.h"
+    export_header(curve, cfg(), out)
+    assert header_disagreements(out, cfg(), curve) == []
+    other = {t: dict(v) for t, v in SYSTEM.items()}
+    other["hydraulics"]["supply_pressure"] = 3.0
+    diffs = header_disagreements(out, from_dict(other), curve.scaled(1.01))
+    assert any(d.startswith("EFT_PS") for d in diffs) and any("Xflow" in d for d in diffs)
+    not_header = tmp_path / "x.h"
+    not_header.write_text("int x;\n")
+    with pytest.raises(FormatError, match="not an eft_nonlinear.h"):
+        header_disagreements(not_header, cfg())

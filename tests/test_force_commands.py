@@ -263,3 +263,60 @@ def test_mass_warnings_compare_the_note_with_the_system_mass(tmp_path):
     sweep = make_sweep(0.5, 10.0, 1.0)
     path = write_command(tmp_path / "s.txt", sweep.trace, sweep.note())
     assert mass_warnings(read_command(path), 0.04) == []  # a sweep has no mass to compare
+
+
+# -- rate of change and content (eft check's command rows), unusual inputs --------------------
+def test_command_content_bernstein_bound_and_energy_share():
+    from eftcli.force_commands import command_content
+
+    t = np.arange(0, 2.0 + 1e-9, 0.002)
+    for f, jumps in ((10.0, 0), (20.0, 0), (30.0, 1)):
+        c = command_content(Trace(2.0 * np.sin(2 * np.pi * f * t), 0.002, "kip"))
+        # sampled from a zero crossing, a sine of amplitude A at f changes by A sin(2 pi f dt)
+        # in its first step and by at most 2 A sin(pi f dt) in any step
+        w = 2 * np.pi * f * 0.002
+        assert (
+            2.0 * np.sin(w) / 0.002 <= c.max_rate <= 2 * 2.0 * np.sin(w / 2) / 0.002 * (1 + 1e-12)
+        )
+        assert c.rate_limit == pytest.approx(2 * np.pi * 20.0 * 2.0, rel=5e-3)  # 2 pi f_b peak
+        assert (c.jumps > 0) == bool(jumps)
+    # a 20 Hz square wave: energy above 20 Hz = 1 - 8/pi^2 (its odd harmonics, closed form)
+    sq = np.sign(np.sin(2 * np.pi * 20 * t + 1e-9))
+    c = command_content(Trace(sq, 0.002, "kip"))
+    assert c.energy_above_band == pytest.approx(1 - 8 / np.pi**2, rel=0.02)
+    assert "beyond the band" in c.band_warning("sq.txt") and c.jumps > 0
+    s = np.zeros(101)
+    s[40:60] = 3.0
+    c = command_content(Trace(s, 0.002, "kip"))
+    assert (
+        c.jumps == 2
+        and c.rate_time == pytest.approx(0.080)
+        and "jumps at 0.08 s" in (c.jump_warning("x"))
+    )
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"mass": 0.04, "scale": 1e5}, "--scale 100000 is beyond 100"),
+        ({"mass": 0.04, "pga": 20.0}, "--pga 20 g is beyond 2 g"),
+        ({"mass": 15500 / G}, "weight m g = 1.55e\\+04 kip is beyond 1000 kip"),
+    ],
+    ids=["scale", "pga", "weight"],
+)
+def test_unusual_inputs_are_refused_unless_allowed(kwargs, match):
+    rec = _record([0.0, 0.2, -0.4, 0.0])
+    with pytest.raises(OptionError, match=match):
+        make_command(rec, **kwargs)
+    assert make_command(rec, allow_unusual=True, **kwargs).trace.npts > 0
+
+
+def test_peak_shortfall_of_a_record_off_the_output_grid():
+    # A 0.005 s record: the 0.002 s grid meets its strongest sample (at 0.015 s) only at 0.014
+    # and 0.016 s, 20% down the slope either side.
+    vals = np.zeros(11)
+    vals[3] = 0.3
+    res = make_command(_record(vals, dt=0.005), mass=0.04, scale=1.0, taper=0.0)
+    assert res.peak_shortfall == pytest.approx(0.2, abs=1e-9)
+    on_grid = make_command(_record(vals, dt=0.01), mass=0.04, scale=1.0, taper=0.0)
+    assert on_grid.peak_shortfall == 0.0

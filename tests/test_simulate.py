@@ -455,3 +455,65 @@ def test_rehearsal_warnings_name_each_concern():
     text = " ".join(rehearsal_warnings(cfg, wild, linear_flow=True))
     for words in ("linear Q = K_v x_v", "60%", "half the 10 in stroke", "72% of the peak command"):
         assert words in text
+
+
+# -- the DSP's start-up (Appendix 6): offset averaging with zero output, then compensation ----
+def test_startup_holds_the_compensation_at_zero_then_removes_the_offsets(cfg, sweep):
+    flow = FlowCurve.thesis_table_4_2()
+    common = dict(flow=flow, compensation="nonlinear", startup=1.0)
+    clean = simulate(cfg, sweep, **common)
+    offsets = (0.05, 0.4, 0.02)  # kip, in/s, fraction: DSP input offsets (Section 6.4)
+    biased = simulate(cfg, sweep, noise=SensorNoise(offsets=offsets), **common)
+    t = clean.run.times()
+    vc = biased.run.channels["compensation"]
+    assert np.all(vc[t < 1.0] == 0.0)  # 0 V output while averaging
+    np.testing.assert_allclose(clean.run.channels["command"][t < 1.0], 0.0)
+    # after the averaging the offsets are removed: the biased run is the clean one
+    np.testing.assert_allclose(
+        vc, clean.run.channels["compensation"], atol=1e-9 * np.max(np.abs(vc))
+    )
+    assert clean.settings.startup == 1.0 and clean.dsp.startup_samples == 2000
+    # without the start-up the velocity offset alone feeds a standing compensation voltage
+    no_start = simulate(cfg, sweep, flow=flow, compensation="nonlinear")
+    off = simulate(
+        cfg, sweep, flow=flow, compensation="nonlinear", noise=SensorNoise(offsets=offsets)
+    )
+    diff = off.run.channels["compensation"] - no_start.run.channels["compensation"]
+    assert np.max(np.abs(diff)) > 0.1  # V
+    # the command is played after the start-up: the same response, 1 s later
+    np.testing.assert_allclose(
+        clean.run.channels["force"][t >= 1.0][: sweep.npts],
+        no_start.run.channels["force"],
+        atol=1e-6 * np.max(np.abs(no_start.run.channels["force"])),
+    )
+
+
+def test_startup_options_are_checked(cfg, sweep):
+    with pytest.raises(OptionError, match="startup"):
+        simulate(cfg, sweep, startup=0.0013)
+    with pytest.raises(OptionError, match="force control"):
+        simulate(cfg, sweep, startup=1.0, control="displacement", load="air")
+
+
+def test_cli_simulate_rehearses_the_startup_and_takes_the_command_factor(tmp_path):
+    p = tmp_path / "sweep.txt"
+    write_command(p, make_sweep(0.5, 10.0, 1.0, 0.002).trace, "sweep")
+    system = tmp_path / "s.toml"
+    system.write_text(SYSTEM.read_text() + "\n")
+    text = system.read_text().replace(
+        "sample_period = 0.0005", "sample_period = 0.0005\ncommand_factor = 1.02"
+    )
+    system.write_text(text)
+    out = tmp_path / "r.h5"
+    args = ["simulate", str(p), "-c", str(system), "--compensation", "linear", "--out", str(out)]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert "DSP start-up (no compensation)" in res.output and "command gain" in res.output
+    import h5py
+
+    with h5py.File(out) as fh:
+        summary = json.loads(fh.attrs["summary"])
+        assert fh["time"][-1] == pytest.approx(11.0)
+    assert summary["startup"] == 10.0 and summary["startup_growth"] < 1e-3
+    res = runner.invoke(app, [*args[:-2], "--startup", "0", "--out", str(tmp_path / "b.h5")])
+    assert res.exit_code == 0 and "DSP start-up" not in res.output

@@ -66,7 +66,7 @@ def gain(
             ("crossing mode frequency", r.crossing_frequency_hz, "Hz"),
             ("proportional leakage C_l", r.leakage, "in^3/s/ksi"),
             ("P gain shown", r.p_gain, "-"),
-            ("stable at that gain", r.stable, ""),
+            ("stable at that gain, P controller alone", r.stable_p_only, ""),
             ("D gain G_d (system file; not in the model above)", r.d_gain, "s"),
             ("max P gain with G_p + G_d s (roots, for information)", r.max_p_gain_with_d_gain, "-"),
         ],
@@ -429,6 +429,9 @@ def check(
         )
     from ..force_commands import mass_warnings
 
+    for i in result.items:  # the stability rows say what is true and what would change it
+        if i.group == "stability" or (i.group == "DSP header" and not i.passed):
+            (note if i.passed else warn)(f"{i.name}: {i.rule}")
     for message in mass_warnings(command, cfg.require("structure.mass", "eft check")):
         warn(message)
     if curve is None:

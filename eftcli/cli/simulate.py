@@ -177,7 +177,8 @@ def simulate(
     plant_flow = read_flow_table(flow) if flow is not None else None
     comp_flow = read_flow_table(compensator_flow) if compensator_flow is not None else None
     from ..design.compensation import check_flow_table
-    from ..limits import OFFSET_AVERAGING_TIME, STARTUP_DISTURBANCE
+    from ..limits import OFFSET_AVERAGING_TIME
+    from ..simulate import startup_disturbance
 
     for curve, option in ((plant_flow, "--flow"), (comp_flow, "--compensator-flow")):
         if curve is not None:
@@ -205,7 +206,7 @@ def simulate(
         command_gain=command_gain,
         allow_step=allow_step,
         startup=startup,
-        initial_force=STARTUP_DISTURBANCE.value if startup else 0.0,
+        initial_force=startup_disturbance(cfg) if startup else 0.0,
     )
     if csv:
         from ..simulate.io import write_csv

@@ -55,7 +55,6 @@ from ..limits import (
     MAX_STARTUP_GROWTH,
     OFFSET_AVERAGING_TIME,
     SIGNAL_RANGE,
-    STARTUP_DISTURBANCE,
 )
 from ..results import Result, quantity
 from .capacity import CheckItem, check_capacity, displacement_rule, margin
@@ -64,6 +63,8 @@ _PURPOSE = "the go/no-go check (eft check)"
 
 #: Verdicts of :class:`GoNoGo`, best first.
 VERDICTS = ("pass", "marginal", "fail")
+#: Groups of rows in the order their failures are given as reasons (causes first).
+REASON_ORDER = ("stability", "DSP header", "command", "expected response", "rehearsal", "signals")
 
 
 @dataclass(frozen=True)
@@ -174,16 +175,14 @@ def _peak(x: np.ndarray, t: np.ndarray) -> tuple[float, float]:
 
 
 def _rehearsed(result, cfg: SystemConfig, command_factor: float) -> Rehearsed:
+    from ..simulate.results import startup_growth
+
     run = result.run
     ch = run.channels
     t0 = result.settings.startup
     t = run.times() - t0
-    start = t < 0
     f = ch["force"]
-    growth = 0.0
-    if t0 > 0:
-        last = (t >= -1.0) & start
-        growth = float(np.max(np.abs(f[last]))) / STARTUP_DISTURBANCE.value if last.any() else 0.0
+    growth = startup_growth(result)
     c_f = cfg.require("controller.force_conversion", _PURPOSE)
     dac = c_f * command_factor * ch["command"] + ch["compensation"]
     pf, tf = _peak(f, t)
@@ -248,7 +247,7 @@ def _expected(cfg: SystemConfig, command: Trace):
 
 def _evaluate(case: _Case) -> _Outcome:
     """Every corner-dependent row for one case (runs in a worker process for the corners)."""
-    from ..simulate import simulate
+    from ..simulate import simulate, startup_disturbance
     from .capacity import capacities
     from .loop import Compensator, assess, plant_model
 
@@ -314,7 +313,7 @@ def _evaluate(case: _Case) -> _Outcome:
             compensator_flow=case.dsp_flow,
             compensator_config=dsp_cfg,
             startup=case.startup,
-            initial_force=STARTUP_DISTURBANCE.value,
+            initial_force=startup_disturbance(cfg),
             command_gain=factor,
         )
         reh = _rehearsed(res, cfg, factor)
@@ -339,8 +338,9 @@ def _evaluate(case: _Case) -> _Outcome:
             "max",
             -case.startup,
             f"{case.startup:g} s of DSP offset averaging with 0 V output (Appendix 6): the "
-            f"force in the last second over the {1e3 * STARTUP_DISTURBANCE.value:g} lbf "
-            "disturbance it starts from; above 1 the uncompensated loop is unstable",
+            "force in the last second over the disturbance it starts from "
+            f"({1e3 * startup_disturbance(cfg):.3g} lbf); above 1 the uncompensated loop is "
+            "unstable",
             "rehearsal",
         ),
         CheckItem(
@@ -573,12 +573,17 @@ def _reasons(items, robust, verdict: str) -> tuple[str, ...]:
         u = "" if unit == "-" else f" {unit}"
         return f"{name}{where}: {_fmt(value)}{u} against {_fmt(limit)}{u}"
 
+    # causes before consequences: an unstable loop or a wrong header explains the rest
+    rank = {i.name: REASON_ORDER.index(i.group) for i in items}
     if verdict == "fail":
-        bad = sorted((i for i in items if not i.passed), key=lambda i: i.margin)
+        bad = sorted((i for i in items if not i.passed), key=lambda i: (rank[i.name], i.margin))
         return tuple(text(i.name, i.value, i.limit, i.unit) for i in bad[:2])
     if verdict == "marginal":
         units = {i.name: i.unit for i in items}
-        bad = sorted((r for r in robust if r.worst_margin < 0), key=lambda r: r.worst_margin)
+        bad = sorted(
+            (r for r in robust if r.worst_margin < 0),
+            key=lambda r: (rank[r.name], r.worst_margin),
+        )
         return tuple(
             text(r.name, r.worst_value, r.worst_limit, units[r.name], f" at {r.worst_corner}")
             for r in bad[:2]
@@ -791,6 +796,7 @@ def _run(cases: list[_Case], workers: int | None) -> list[_Outcome]:
 
 
 __all__ = [
+    "REASON_ORDER",
     "VERDICTS",
     "Corner",
     "GoNoGo",

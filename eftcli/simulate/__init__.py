@@ -18,6 +18,7 @@ from .core import (
     SimulationSettings,
     simulate,
     simulate_many,
+    startup_disturbance,
 )
 
 __all__ = [
@@ -28,4 +29,5 @@ __all__ = [
     "SimulationSettings",
     "simulate",
     "simulate_many",
+    "startup_disturbance",
 ]

@@ -69,26 +69,34 @@ class SensorNoise:
         Velocity transducer, in/s.
     spool : float
         Spool LVDT, fraction of full opening.
+    offsets : tuple of float
+        Constant offsets of the DSP's force (kip), velocity (in/s) and spool (fraction)
+        inputs (Section 6.4: the spool signal "always contained offsets"); the DSP's start-up
+        averages and removes them (Appendix 6).  Default none.
     """
 
     force: float = 0.0
     displacement: float = 0.0
     velocity: float = 0.0
     spool: float = 0.0
+    offsets: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in ("force", "displacement", "velocity", "spool"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise OptionError(f"{name} noise must be non-negative and finite, got {v!r}")
+        if len(self.offsets) != 3 or not all(math.isfinite(v) for v in self.offsets):
+            raise OptionError(f"offsets must be three finite values, got {self.offsets!r}")
 
     def to_dict(self) -> dict[str, float]:
-        """RMS values (kip, in, in/s, fraction)."""
+        """RMS values (kip, in, in/s, fraction) and the DSP input offsets."""
         return {
             "force_kip": self.force,
             "displacement_in": self.displacement,
             "velocity_in_per_s": self.velocity,
             "spool_fraction": self.spool,
+            "offsets_force_velocity_spool": list(self.offsets),
         }
 
 
@@ -128,6 +136,8 @@ class SimulationSettings:
         Factor on the command passed to the controller (Appendix 6's ``cmd*1.02``), -.
     startup : float
         DSP start-up before the command (offset averaging, zero output; Appendix 6), s.
+    initial_force : float
+        Initial actuator force (the start-up's disturbance), kip.
     """
 
     compensation: str
@@ -145,6 +155,7 @@ class SimulationSettings:
     plant_flow: str
     command_gain: float = 1.0
     startup: float = 0.0
+    initial_force: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready settings (s, fraction)."""
@@ -211,6 +222,16 @@ class SimulationResult:
     def trace(self, name: str) -> Trace:
         """One channel as a Trace."""
         return self.run.trace(name)
+
+
+def startup_disturbance(cfg) -> float:
+    """The force disturbance a rehearsed start-up begins from, kip:
+    :data:`eftcli.limits.STARTUP_DISTURBANCE` or ten times the structure's Coulomb friction
+    (``structure.friction``), whichever is larger (friction holds smaller oscillations)."""
+    from ..limits import STARTUP_DISTURBANCE
+
+    friction = cfg.optional("structure.friction") or 0.0
+    return max(STARTUP_DISTURBANCE.value, 10.0 * friction)
 
 
 def _command_trace(command: Trace, control: str) -> tuple[np.ndarray, float]:
@@ -326,7 +347,7 @@ def simulate(
         a whole number of command steps.
     initial_force : float
         Initial actuator force A P_L, kip: a disturbance for the start-up loop to let decay
-        (stable) or grow (unstable); e.g. :data:`eftcli.limits.STARTUP_DISTURBANCE`.
+        (stable) or grow (unstable); e.g. :func:`startup_disturbance`.
     compensator_config : SystemConfig or None
         The system file the DSP's constants come from (area, gains, P_s, delay, alpha),
         when the plant differs from what the compensator assumes (``eft check --robust``
@@ -398,9 +419,10 @@ def simulate(
     rng = np.random.default_rng(seed)
     dsp_noise = np.zeros((nper + 1, 3))
     if compensation != "none":
-        dsp_noise[:, 0] = noise.force * rng.standard_normal(nper + 1)
-        dsp_noise[:, 1] = noise.velocity * rng.standard_normal(nper + 1)
-        dsp_noise[:, 2] = noise.spool * rng.standard_normal(nper + 1)
+        f0, v0, s0 = noise.offsets
+        dsp_noise[:, 0] = f0 + noise.force * rng.standard_normal(nper + 1)
+        dsp_noise[:, 1] = v0 + noise.velocity * rng.standard_normal(nper + 1)
+        dsp_noise[:, 2] = s0 + noise.spool * rng.standard_normal(nper + 1)
     y0 = np.zeros(5)
     y0[0] = float(initial_displacement)
     if initial_force:
@@ -504,6 +526,7 @@ def simulate(
         plant_flow=flow.provenance.source if flow is not None else "linear K_v",
         command_gain=float(command_gain),
         startup=pad * cmd_dt,
+        initial_force=float(initial_force),
     )
     return SimulationResult(run, settings, plant, dsp, nsat, check)
 

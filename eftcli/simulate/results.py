@@ -15,7 +15,6 @@ from ..limits import (
     MAX_END_FORCE,
     MAX_SPOOL_OPENING,
     MAX_STARTUP_GROWTH,
-    STARTUP_DISTURBANCE,
 )
 from .core import SimulationResult
 
@@ -124,8 +123,8 @@ class SimulationSummary:
         DSP start-up rehearsed before the command (no compensation, Appendix 6), s.
     startup_growth : float
         Peak |force| in the start-up's last second over the initial disturbance
-        (:data:`eftcli.limits.STARTUP_DISTURBANCE`), -: above 1 the uncompensated loop is
-        unstable (0 without a start-up).
+        (:func:`startup_growth`), -: above 1 the uncompensated loop is unstable (0 without
+        a start-up).
     """
 
     rms_tracking_error: float
@@ -235,12 +234,7 @@ def summarize(
     else:
         note = "expected response not requested"
     t0 = result.settings.startup
-    growth = 0.0
-    if t0 > 0 and result.settings.control == "force":
-        t = result.run.times()
-        last = (t >= t0 - 1.0) & (t < t0)
-        if last.any():
-            growth = float(np.max(np.abs(ch["force"][last]))) / STARTUP_DISTURBANCE.value
+    growth = startup_growth(result)
     return SimulationSummary(
         rms_tracking_error=float(np.sqrt(np.mean(err**2))),
         peak_tracking_error=float(np.max(np.abs(err))),
@@ -263,6 +257,19 @@ def summarize(
         startup=t0,
         startup_growth=growth,
     )
+
+
+def startup_growth(result: SimulationResult) -> float:
+    """Peak |force| in the last second of a rehearsed DSP start-up over the disturbance it
+    began from (:attr:`SimulationSettings.initial_force`), -; 0 without a start-up."""
+    st = result.settings
+    if st.startup <= 0 or st.initial_force == 0:
+        return 0.0
+    t = result.run.times()
+    last = (t >= st.startup - 1.0) & (t < st.startup)
+    if not last.any():
+        return 0.0
+    return float(np.max(np.abs(result.run.channels["force"][last]))) / abs(st.initial_force)
 
 
 def command_steps(command: Trace) -> str:
