@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -106,9 +107,15 @@ class LinearModel:
         return d0, d1
 
 
+@lru_cache(maxsize=64)
+def _polynomials(model: LinearModel) -> tuple[np.ndarray, np.ndarray]:
+    # the scans of the maximum gain evaluate D_0 + G_p D_1 hundreds of times per model
+    return model.polynomials()
+
+
 def characteristic_polynomial(model: LinearModel, p_gain: float) -> np.ndarray:
     """Coefficients a_5 ... a_0 of the denominator of Eq. (5.1) at controller gain ``p_gain``."""
-    d0, d1 = model.polynomials()
+    d0, d1 = _polynomials(model)
     return d0 + p_gain * d1
 
 
