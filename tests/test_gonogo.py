@@ -70,7 +70,8 @@ def test_cart_with_el_centro_035g_passes_and_the_robust_check_names_a_corner(elc
     assert nominal.verdict == "pass" and failed(nominal) == []
     assert nominal.rehearsal.startup == 10.0 and nominal.rehearsal.startup_growth < 1e-3
     # The robust check on the strong part (the 30-s record's timing is benchmarks/bench_check.py)
-    robust = go_no_go(cfg, _elcentro(elcentro_15s, 0.35, end=6.0), flow=flow, robust=True)
+    strong = _elcentro(elcentro_15s, 0.35, end=6.0)
+    robust = go_no_go(cfg, strong, flow=flow, robust=True, startup=2.0)
     assert len(robust.corners) == 32 and robust.verdict == "marginal"
     d = robust.to_dict()
     assert d["verdict"] == "marginal" and d["robust"]["first_to_break"]
@@ -241,3 +242,33 @@ def test_uncertainty_defaults_and_overrides(tmp_path):
     u2 = Uncertainty.from_config(load_system(custom), leakage_range=None)
     assert u2.supply_pressure == 0.04 and u2.leakage_min == 5.0 and len(u2.corners()) == 32
     assert Uncertainty.from_config(load_system(CART), (2.0, 3.0)).leakage_max == 3.0
+
+
+def test_cli_robust_marginal_exits_1_unless_accepted(tmp_path):
+    from eftcli.store import current_versions
+
+    cmd = tmp_path / "sweep.txt"
+    write_command(cmd, make_sweep(0.5, 10.0, 2.0, 0.002).trace, "sweep")
+    out = tmp_path / "check.json"
+    store = tmp_path / "campaign.h5"
+    # only the flow curve and the supply pressure vary: 4 corners
+    fixed = "[uncertainty]\ndelay = 0.0\ndamping = 0.0\nleakage_min = 5.5\nleakage_max = 5.5\n"
+    sys = system(tmp_path, extra=fixed)
+    r = invoke("check", cmd, "--config", sys, "--robust", "--out", out, "--store", store)
+    assert r.exit_code == 1, r.output
+    assert "verdict: marginal" in r.output and "worst corner" in r.output
+    d = json.loads(out.read_text())
+    assert d["verdict"] == "marginal" and d["robust"]["corners"] == 4
+    # a valve passing 2% more flow at 8% more pressure over-compensates the cart by 6%
+    assert "flow +2%, pressure +8%" in d["robust"]["first_to_break"]
+    p = next(c for c in d["checks"] if "P gain" in c["name"])
+    assert p["passed"] and {"worst_value", "worst_corner"} <= set(p)
+    v = current_versions(store)["check/sweep"]
+    assert v.status == "failed" and v.result["verdict"] == "marginal" and v.result["reasons"]
+    ok = invoke("check", cmd, "--config", sys, "--robust", "--accept-marginal")
+    assert ok.exit_code == 0 and "verdict: marginal" in ok.output
+
+
+def test_an_uncertainty_of_zero_is_not_varied():
+    assert len(Uncertainty(0.02, 0.0, 0.08, 5.5, 5.5, 0.0).corners()) == 4
+    assert len(Uncertainty(0.0, 0.0, 0.0, 5.5, 5.5, 0.0).corners()) == 1

@@ -401,7 +401,8 @@ def check(
                 i.value,
                 f"{op} {i.limit:.4g}",
                 i.unit,
-                f"{100 * i.margin:.1f}%",
+                # against a limit of 0 the margin is the difference itself (in the row's unit)
+                f"{i.margin:.3g}" if i.limit == 0 and i.unit != "-" else f"{100 * i.margin:.1f}%",
                 "-" if i.time is None else f"{i.time:.3f}",
                 "ok" if i.passed else ("EXCEEDED" if i.kind == "max" else "TOO LOW"),
             )

@@ -132,17 +132,20 @@ class Uncertainty(Result):
         )
 
     def corners(self) -> tuple[Corner, ...]:
-        """Every combination of the two ends of each uncertainty (2^5 corners)."""
-        return tuple(
-            Corner(1 + f, d, 1 + p, cl, 1 + z)
-            for f, d, p, cl, z in product(
-                (-self.flow_curve, self.flow_curve),
-                (-self.delay, self.delay),
-                (-self.supply_pressure, self.supply_pressure),
-                (self.leakage_min, self.leakage_max),
-                (-self.damping, self.damping),
-            )
+        """Every combination of the two ends of each uncertainty (2^5 = 32 corners; an
+        uncertainty of 0, or equal leakage bounds, is not varied: fewer corners)."""
+        combos = product(
+            (-self.flow_curve, self.flow_curve),
+            (-self.delay, self.delay),
+            (-self.supply_pressure, self.supply_pressure),
+            (self.leakage_min, self.leakage_max),
+            (-self.damping, self.damping),
         )
+        unique = dict.fromkeys(
+            (abs(f) and f, abs(d) and d, abs(p) and p, cl, abs(z) and z)
+            for f, d, p, cl, z in combos
+        )
+        return tuple(Corner(1 + f, d, 1 + p, cl, 1 + z) for f, d, p, cl, z in unique)
 
 
 @dataclass(frozen=True)
