@@ -33,12 +33,17 @@ class Provenance:
         Free text from the source (e.g. the record's header lines).
     history : tuple of str
         Processing steps applied since reading, oldest first.
+    header : tuple of (str, str)
+        Values the source's header states, as ``(name, text)`` pairs in the order read
+        (for a ground-motion record: format, station, component, event, units, dt, npts,
+        the peak the header states).  ``dict(prov.header)`` looks one up.
     """
 
     source: str
     sha256: str | None = None
     description: str = ""
     history: tuple[str, ...] = ()
+    header: tuple[tuple[str, str], ...] = ()
 
     def with_step(self, step: str) -> Provenance:
         """Return a copy with ``step`` appended to the history."""

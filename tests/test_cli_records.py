@@ -117,7 +117,7 @@ def test_bad_options_exit_2_without_output(tmp_path, args, match):
 @pytest.mark.parametrize(
     "make,match",
     [
-        (lambda p: _at2(p, header_npts=9), "NPTS=9 but the file holds 4"),
+        (lambda p: _at2(p, header_npts=9), "NPTS=9 (line 4) but the file holds 4"),
         (
             lambda p: (p / "r.at2").write_text("A\nB\nC\nno header\n1 2\n") and p / "r.at2",
             "no NPTS and DT",

@@ -71,12 +71,12 @@ def test_real_elcentro(elcentro):
     "text,match",
     [
         ("A\nB\nUNITS OF G\nnothing here\n 0.1 0.2\n", "no NPTS and DT"),
-        (LEGACY.format(n=5) + _body([0.1, 0.2, 0.3]), "NPTS=5 but the file holds 3"),
+        (LEGACY.format(n=5) + _body([0.1, 0.2, 0.3]), r"NPTS=5 \(line 4\) but the file holds 3"),
         (LEGACY.format(n=3) + "0.1 abc 0.3\n", "not a number"),
         (LEGACY.format(n=3) + "0.1 nan 0.3\n", "not a number"),
         (
             LEGACY.format(n=3).replace(".01000", "0.0000") + _body([0.1, 0.2, 0.3]),
-            "DT must be positive",
+            "DT 0 s is outside 1e-05 to 1 s",
         ),
         (
             LEGACY.format(n=3).replace("UNITS OF G", "UNITS OF FURLONGS") + "0.1 0.2 0.3\n",
@@ -103,7 +103,7 @@ def test_text_one_column_needs_dt_and_units(tmp_path):
     p = _write(tmp_path, "a.txt", "0.0\n0.1\n-0.2\n0.0\n")
     with pytest.raises(OptionError, match="--units"):
         read_record(p, dt=0.02)
-    with pytest.raises(OptionError, match="--dt"):
+    with pytest.raises(OptionError, match="--record-dt"):
         read_record(p, units="g")
     rec = read_record(p, units="m/s2", dt=0.02)
     assert rec.dt == 0.02
@@ -136,7 +136,7 @@ def test_missing_file_and_unknown_format(tmp_path):
     with pytest.raises(EftError, match="no such file"):
         read_record(tmp_path / "nope.at2")
     p = _write(tmp_path, "x.bin", "hello world\nthis is prose\nnot numbers\n")
-    with pytest.raises(UnknownFormatError, match="at2, text"):
+    with pytest.raises(UnknownFormatError, match=r"at2 \(PEER AT2\), text"):
         read_record(p)
     with pytest.raises(UnknownFormatError, match="supported"):
         read_record(p, format="segy")

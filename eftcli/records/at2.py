@@ -1,127 +1,140 @@
 """PEER AT2 ground-motion files (the format of ``I-ELC180.AT2``).
 
-Layout: three header lines (database, event/station/component, quantity and
-units), a fourth line with the number of points and the time step in one of three
-styles, then the values, several per line, in Fortran E notation::
+Layout: header lines (database, event/station/component, quantity and units; usually
+three, more in older files), a line with the number of points and the time step in one
+of three styles, then the values, several per line, in Fortran E notation::
 
     NPTS=  4000, DT= .01000 SEC            (legacy PEER)
     NPTS=  5371, DT=   .0050 SEC,          (NGA-West2)
     4164    0.0100    NPTS, DT             (older PEER)
+
+The NPTS/DT line is searched for in the first :data:`HEADER_LINES` lines (older files put
+it on line 7), in either order of the keys.  The units come from any unit phrase of the
+header ("UNITS OF G", "The units are (g)", "CM/SEC/SEC", "m/s^2"...); a velocity (``.VT2``)
+or displacement (``.DT2``) file is read as such, from its units or its quantity line.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
-import numpy as np
-
-from ..data import Provenance, Trace
+from ..data import Trace
 from ..errors import FormatError, OptionError
-from ..fileio import read_text, sha256_file
-from ..units import acceleration_factor, unit_from_header
+from ..units import acceleration_factor
+from . import _parse
+from ._trace import locator, record_trace
+from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, find_unit, quantity_word, unit_phrase
 
-_NPTS_DT_KEYED = re.compile(
-    r"NPTS\s*=\s*(?P<npts>[-+]?\d+)\s*,?\s*DT\s*=\s*(?P<dt>[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?)",
-    re.IGNORECASE,
-)
-_NPTS_DT_POSITIONAL = re.compile(
-    r"^\s*(?P<npts>[-+]?\d+)\s+(?P<dt>[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?)\s+NPTS\s*,\s*DT",
-    re.IGNORECASE,
-)
-_UNITS = re.compile(r"UNITS\s+OF\s+(?P<u>[A-Za-z/^0-9'.]+)", re.IGNORECASE)
-# One Fortran-style real; values may touch ("-.64E-02-.60E-02") in fixed-width files.
-_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?")
+#: Header lines searched for the NPTS/DT line (real headers hold 4 to 10 lines).
+HEADER_LINES = 40
+SUFFIXES = (".at2", ".vt2", ".dt2")
+
+_KEY_NPTS = re.compile(r"\bNPTS\s*[=:]\s*(?P<v>[^\s,;]+)", re.IGNORECASE)
+_KEY_DT = re.compile(r"\bDT\s*[=:]\s*(?P<v>[^\s,;]+)", re.IGNORECASE)
+_POSITIONAL = re.compile(r"^\s*(?P<npts>\S+)\s+(?P<dt>\S+)\s+NPTS\s*,\s*DT\b", re.IGNORECASE)
+_SUFFIX_QUANTITY = {".at2": ACCELERATION, ".vt2": VELOCITY, ".dt2": DISPLACEMENT}
 
 
-def _header_dims(line: str) -> tuple[str, str] | None:
-    m = _NPTS_DT_KEYED.search(line) or _NPTS_DT_POSITIONAL.search(line)
-    return (m.group("npts"), m.group("dt")) if m else None
+def _dims(line: str) -> tuple[str, str] | None:
+    """The NPTS and DT texts of a header line, in any of the styles (or ``None``)."""
+    m = _POSITIONAL.search(line)
+    if m:
+        return m.group("npts"), m.group("dt")
+    n, d = _KEY_NPTS.search(line), _KEY_DT.search(line)
+    if n and d:
+        return n.group("v"), d.group("v")
+    return None
 
 
 def _is_at2(path: Path, head: str) -> bool:
-    """True when one of the first 6 lines carries an NPTS/DT header."""
-    if path.suffix.lower() == ".at2":
+    """True for an .AT2/.VT2/.DT2 file or when a header line carries NPTS and DT."""
+    if path.suffix.lower() in SUFFIXES:
         return True
-    return any(_header_dims(line) for line in head.splitlines()[:6])
+    return any(_dims(line) for line in head.split("\n")[:HEADER_LINES])
 
 
-def _parse_values(lines: list[str], first_line: int, path: Path) -> np.ndarray:
-    values: list[float] = []
-    for n, line in enumerate(lines, start=first_line):
-        for token in line.split():
-            pos = 0
-            while pos < len(token):
-                m = _NUMBER.match(token, pos)
-                if m is None:
-                    col = line.find(token) + pos + 1
-                    raise FormatError(
-                        f"{path}: line {n}, column {col}: not a number: {token[pos:]!r}"
-                    )
-                text = m.group(0).replace("D", "E").replace("d", "e")
-                v = float(text)
-                if not math.isfinite(v):
-                    raise FormatError(f"{path}: line {n}: non-finite value {m.group(0)!r}")
-                values.append(v)
-                pos = m.end()
-    return np.array(values, dtype=float)
-
-
-def _read_at2(path: Path, units: str | None = None, dt: float | None = None) -> Trace:
-    """Read an AT2 file; see the module docstring for the layout.
+def _read_at2(
+    path: Path, lines: list[str], units: str | None = None, dt: float | None = None
+) -> list[Trace]:
+    """Read a PEER AT2 (or VT2/DT2) file; see the module docstring for the layout.
 
     Raises
     ------
     FormatError
-        For a header without NPTS/DT, dt <= 0, a value count that disagrees with
-        NPTS, NaN or non-numeric tokens (naming line and column).
+        For a header without NPTS/DT, NPTS or DT out of range, a value count that
+        disagrees with NPTS, a non-numeric or non-finite value (naming line and column),
+        unknown header units or a sample beyond the physical range.
+    OptionError
+        For ``dt`` or ``units`` that disagree with the header.
     """
-    lines = read_text(path).splitlines()
-    dims_line = None
-    for i, line in enumerate(lines[:6]):
-        if _header_dims(line):
-            dims_line = i
-            break
+    dims_line = next((i for i, ln in enumerate(lines[:HEADER_LINES]) if _dims(ln)), None)
     if dims_line is None:
         raise FormatError(
-            f"{path}: AT2 header has no NPTS and DT (expected within the first 6 lines)"
+            f"{path}: AT2 header has no NPTS and DT (searched the first {HEADER_LINES} lines)"
         )
-    npts_s, dt_s = _header_dims(lines[dims_line])  # type: ignore[misc]
-    npts = int(npts_s)
-    file_dt = float(dt_s.replace("D", "E").replace("d", "e"))
-    if npts <= 0:
-        raise FormatError(f"{path}: line {dims_line + 1}: NPTS must be positive, got {npts}")
-    if not (math.isfinite(file_dt) and file_dt > 0):
-        raise FormatError(f"{path}: line {dims_line + 1}: DT must be positive, got {dt_s}")
-    if dt is not None and not math.isclose(dt, file_dt, rel_tol=1e-9):
-        raise OptionError(f"{path}: --dt {dt:g} s disagrees with the header's DT = {file_dt:g} s")
-    header = lines[:dims_line]
-    header_units = None
-    for line in header:
-        m = _UNITS.search(line)
-        if m:
-            header_units = unit_from_header(m.group("u"))
-            if header_units is None:
-                raise FormatError(
-                    f"{path}: unrecognised units in header: {m.group('u')!r}; pass --units"
-                )
-    if header_units and units and header_units != units:
+    n_line = dims_line + 1
+    npts_s, dt_s = _dims(lines[dims_line])  # type: ignore[misc]
+    npts = _parse.check_npts(_parse.to_int(npts_s, path, n_line, "NPTS"), path, n_line, "NPTS")
+    file_dt = _parse.check_dt(_parse.to_float(dt_s, path, n_line, "DT"), path, n_line, "DT")
+    if dt is not None and abs(dt - file_dt) > 1e-9 * file_dt:
         raise OptionError(
-            f"{path}: --units {units} disagrees with the header's units ({header_units})"
+            f"{path}: --record-dt {dt:g} s disagrees with the header's DT = {file_dt:g} s (line {n_line})"
         )
-    unit = header_units or units
-    if unit is None:
-        raise FormatError(f"{path}: header does not state the units; pass --units")
-    values = _parse_values(lines[dims_line + 1 :], dims_line + 2, path)
+    header = lines[:dims_line]
+    text = "\n".join(header)
+    found = find_unit(text)
+    quantity = quantity_word(" ".join(header[2:3]) or text) or _SUFFIX_QUANTITY.get(
+        path.suffix.lower(), ACCELERATION
+    )
+    if found is not None:
+        (unit_quantity, unit, factor), _spelling = found
+        quantity = unit_quantity
+        if units is not None and quantity == ACCELERATION and units != unit:
+            raise OptionError(f"{path}: --units {units} disagrees with the header's units ({unit})")
+    else:
+        spelled = unit_phrase(text)
+        if units is None:
+            if spelled:
+                raise FormatError(
+                    f"{path}: unrecognised units in header: {_parse.quote(spelled)}; pass --units"
+                )
+            raise FormatError(f"{path}: header does not state the units; pass --units")
+        if quantity != ACCELERATION:
+            raise FormatError(f"{path}: a {quantity} record whose header states no known units")
+        unit, factor = units, acceleration_factor(units)
+    values, ends = _parse.parse_free(lines[dims_line + 1 :], dims_line + 2, path)
     if values.size != npts:
         raise FormatError(
-            f"{path}: header says NPTS={npts} but the file holds {values.size} values"
+            f"{path}: header says NPTS={npts} (line {n_line}) but the file holds {values.size} values"
         )
-    factor = acceleration_factor(unit)
+    title = header[1].strip() if len(header) > 1 else ""
+    fields = [f.strip() for f in title.split(",") if f.strip()]
+    head: dict[str, str] = {}
+    if len(fields) >= 2:
+        head["component"] = fields[-1].split()[0]
+        head["station"] = fields[-2]
+        head["event"] = ", ".join(fields[:-2])
+    elif title:
+        head["event"] = title
+    head["units"] = unit
+    head["dt"] = f"{file_dt:g} s"
+    head["npts"] = str(npts)
     description = " | ".join(s.strip() for s in header if s.strip())
-    prov = Provenance(str(path), sha256_file(path), description, (f"read AT2 ({unit} -> in/s^2)",))
-    return Trace(values * factor, file_dt, "in/s^2", name="ground_acceleration", provenance=prov)
+    return [
+        record_trace(
+            values,
+            file_dt,
+            quantity,
+            unit,
+            factor,
+            path,
+            "AT2",
+            head,
+            description,
+            locator(ends, dims_line + 2),
+        )
+    ]
 
 
 def write_at2(path: str, trace: Trace, header: tuple[str, str], overwrite: bool = False) -> None:

@@ -1,6 +1,6 @@
 """Plain text and CSV ground-motion records.
 
-* One column: acceleration samples; the time step comes from ``dt`` (``--dt``).
+* One column: acceleration samples; the time step comes from ``dt`` (``--record-dt``).
 * Two columns: time (s) and acceleration; the time step is derived from the time
   column, which must start anywhere but be uniformly spaced (relative tolerance
   1e-6 of dt), because the command generator needs a uniform source grid.
@@ -18,37 +18,41 @@ from pathlib import Path
 
 import numpy as np
 
-from ..data import Provenance, Trace
+from ..data import Trace
 from ..errors import FormatError, OptionError
-from ..fileio import read_text, sha256_file
 from ..units import acceleration_factor
+from . import _parse
+from ._trace import record_trace
+from ._units import ACCELERATION
 
+SUFFIXES = (".txt", ".csv", ".dat", ".tsv")
 _SPLIT = re.compile(r"[,;\t ]+")
 
 
 def _is_text(path: Path, head: str) -> bool:
     """True for .txt/.csv/.dat files, or when the first rows are delimited numbers."""
-    if path.suffix.lower() in (".txt", ".csv", ".dat", ".tsv"):
+    if path.suffix.lower() in SUFFIXES:
         return True
-    data_lines = [ln for ln in head.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    data_lines = [ln for ln in head.split("\n") if ln.strip() and not ln.lstrip().startswith("#")]
     for ln in data_lines[1:4] or data_lines[:1]:
-        try:
-            [float(t) for t in _SPLIT.split(ln.strip()) if t]
-        except ValueError:
+        if not all(_parse.NUMBER.fullmatch(t) for t in _SPLIT.split(ln.strip()) if t):
             return False
     return bool(data_lines)
 
 
-def _read_text(path: Path, units: str | None = None, dt: float | None = None) -> Trace:
+def _read_text(
+    path: Path, lines: list[str], units: str | None = None, dt: float | None = None
+) -> list[Trace]:
     """Read a one- or two-column text/CSV record (see the module docstring).
 
     Raises
     ------
     FormatError
         For non-numeric or non-finite values (naming the line), a ragged column
-        count, a non-uniform or non-increasing time column, or too few samples.
+        count, a non-uniform or non-increasing time column, a time step outside
+        1e-5 to 1 s (a time column in ms), or too few samples.
     OptionError
-        For missing ``units``, a missing or non-positive ``dt`` with one column, or
+        For missing ``units``, a missing or out-of-range ``dt`` with one column, or
         ``dt`` given together with a time column.
     """
     if units is None:
@@ -57,24 +61,21 @@ def _read_text(path: Path, units: str | None = None, dt: float | None = None) ->
         )
     factor = acceleration_factor(units)
     rows: list[list[float]] = []
-    first_line = None
+    line_nos: list[int] = []
     ncol = None
-    for n, raw in enumerate(read_text(path).splitlines(), start=1):
+    for n, raw in enumerate(lines, start=1):
         line = raw.strip()
         if not line or line.startswith("#"):
             continue
         tokens = [t for t in _SPLIT.split(line) if t]
-        try:
-            vals = [float(t) for t in tokens]
-        except ValueError:
+        if not all(_parse.NUMBER.fullmatch(t) for t in tokens):
             if not rows:  # a header row before the data
                 continue
-            bad = next(t for t in tokens if not _is_float(t))
-            raise FormatError(f"{path}: line {n}: not a number: {bad!r}") from None
-        if not all(math.isfinite(v) for v in vals):
-            raise FormatError(f"{path}: line {n}: non-finite value in {line!r}")
+            bad = next(t for t in tokens if not _parse.NUMBER.fullmatch(t))
+            raise FormatError(f"{path}: line {n}: not a number: {_parse.quote(bad)}")
+        vals = [_parse.to_float(t, path, n, "value") for t in tokens]
         if ncol is None:
-            ncol, first_line = len(vals), n
+            ncol = len(vals)
             if ncol not in (1, 2):
                 raise FormatError(
                     f"{path}: line {n}: expected 1 column (acceleration) or 2 (time, acceleration), got {ncol}"
@@ -82,40 +83,61 @@ def _read_text(path: Path, units: str | None = None, dt: float | None = None) ->
         elif len(vals) != ncol:
             raise FormatError(f"{path}: line {n}: expected {ncol} columns, got {len(vals)}")
         rows.append(vals)
+        line_nos.append(n)
+        if len(rows) > _parse.MAX_POINTS:
+            raise FormatError(f"{path}: line {n}: more than {_parse.MAX_POINTS} samples")
     if len(rows) < 2:
         raise FormatError(f"{path}: a record needs at least 2 samples, found {len(rows)}")
     data = np.array(rows, dtype=float)
     if ncol == 1:
         if dt is None:
-            raise OptionError(f"{path}: one-column record: pass --dt (time step, s)")
-        if not (math.isfinite(dt) and dt > 0):
-            raise OptionError(f"--dt must be positive, got {dt!r} s")
+            raise OptionError(
+                f"{path}: one-column record: pass --record-dt (the record's time step, s)"
+            )
+        if not (math.isfinite(dt) and _parse.DT_RANGE[0] <= dt <= _parse.DT_RANGE[1]):
+            raise OptionError(
+                f"--record-dt {dt!r} s is outside {_parse.DT_RANGE[0]:g} to {_parse.DT_RANGE[1]:g} s"
+            )
         step, acc, t0 = dt, data[:, 0], 0.0
+        how = f"--record-dt {dt:g} s"
     else:
         if dt is not None:
-            raise OptionError(f"{path}: the file has a time column; do not pass --dt")
+            raise OptionError(f"{path}: the file has a time column; do not pass --record-dt")
         t = data[:, 0]
         d = np.diff(t)
         if np.any(d <= 0):
             k = int(np.argmax(d <= 0))
-            raise FormatError(
-                f"{path}: time column not increasing at data row {k + 2} (line >= {first_line + k + 1})"
-            )
+            raise FormatError(f"{path}: line {line_nos[k + 1]}: time column not increasing")
         step = float((t[-1] - t[0]) / (t.size - 1))
+        _parse.check_dt(
+            step,
+            path,
+            line_nos[1],
+            "time step of the time column (is it in ms?)"
+            if step > 1
+            else "time step of the time column",
+        )
         dev = np.abs(d - step)
         if np.any(dev > 1e-6 * step + 1e-12):
             k = int(np.argmax(dev))
             raise FormatError(
-                f"{path}: time column is not uniformly spaced (step {d[k]:g} s at data row {k + 2}, mean {step:g} s)"
+                f"{path}: line {line_nos[k + 1]}: time column is not uniformly spaced "
+                f"(step {d[k]:g} s, mean {step:g} s)"
             )
         acc, t0 = data[:, 1], float(t[0])
-    prov = Provenance(str(path), sha256_file(path), "", (f"read text ({units} -> in/s^2)",))
-    return Trace(acc * factor, step, "in/s^2", name="ground_acceleration", provenance=prov, t0=t0)
-
-
-def _is_float(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
+        how = "time column"
+    return [
+        record_trace(
+            acc,
+            step,
+            ACCELERATION,
+            units,
+            factor,
+            path,
+            "text",
+            {"units": f"{units} (--units)", "dt": f"{step:g} s ({how})"},
+            "",
+            lambda k: line_nos[k],
+            t0=t0,
+        )
+    ]
