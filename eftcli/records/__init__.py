@@ -74,11 +74,11 @@ FORMATS: dict[str, RecordFormat] = {
             "cosmos", "COSMOS V1/V2/V2c", cosmos.SUFFIXES, cosmos._is_cosmos, cosmos._read_cosmos
         ),
         RecordFormat("esm", "ESM ASCII", esm.SUFFIXES, esm._is_esm, esm._read_esm),
-        RecordFormat("dmg", "CSMIP/DMG V2", dmg.SUFFIXES, dmg._is_dmg, dmg._read_dmg),
         RecordFormat(
             "geonet", "GeoNet V1A/V2A", geonet.SUFFIXES, geonet._is_geonet, geonet._read_geonet
         ),
         RecordFormat("smc", "USGS SMC", smc.SUFFIXES, smc._is_smc, smc._read_smc),
+        RecordFormat("dmg", "CSMIP/DMG V2", dmg.SUFFIXES, dmg._is_dmg, dmg._read_dmg),
         RecordFormat("at2", "PEER AT2", at2.SUFFIXES, at2._is_at2, at2._read_at2),
         RecordFormat("text", "text/CSV", text.SUFFIXES, text._is_text, text._read_text),
     )

@@ -63,8 +63,8 @@ def record_trace(
         line and suggesting the units are wrong.
     """
     limit, shown_limit, shown_unit, shown_factor = _LIMITS[quantity]
-    out = values * factor
     with np.errstate(invalid="ignore", over="ignore"):
+        out = values * factor
         over = ~(np.abs(out) <= limit)
     if over.any():
         k = int(np.argmax(over))

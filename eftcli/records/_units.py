@@ -62,7 +62,8 @@ _add(ACCELERATION, "mm/s2", IN_PER_CM / 10, "MM/S/S", "MM/SEC/SEC")
 
 # "UNITS OF G", "UNITS ARE (g)", "UNITS: cm/s^2", "units=cm/sec2", "IN UNITS OF CM/SEC/SEC"
 _PHRASE = re.compile(
-    r"UNITS?\s*(?:OF|ARE|IS|IN|:|=)?\s*(?:OF|IN)?\s*[:=]?\s*\(?\s*(?P<u>[A-Z0-9/^*.'\-]+?)\s*\)?(?=[\s,;)(]|$)",
+    r"UNITS?\s*(?:(?:OF|ARE|IS|IN)(?=[\s(])|[:=])?\s*(?:(?:OF|IN)(?=[\s(]))?\s*[:=]?\s*\(?\s*"
+    r"(?P<u>[A-Z0-9/^*.'\-]+?)\s*\)?(?=[\s,;)(]|$)",
     re.IGNORECASE,
 )
 

@@ -27,6 +27,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from ..data import Trace
 from ..errors import FormatError, OptionError
 from . import _parse
@@ -114,8 +116,9 @@ def _read_knet(
         raise OptionError(f"{path}: --units {units} disagrees with the header's units ({unit})")
     counts, ends = _parse.parse_free(lines[HEADER_LINES:], HEADER_LINES + 1, path)
     _parse.check_npts(counts.size, path, None, "number of samples")
-    values = counts * (num / den)
-    values = values - values.mean()
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd counts: refused by the range check
+        values = counts * (num / den)
+        values = values - values.mean()
     header = {
         "station": _field(path, head, "Station Code")[0],
         "component": _field(path, head, "Dir.")[0] + _kik_position(path),

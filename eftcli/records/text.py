@@ -96,7 +96,7 @@ def _read_text(
             )
         if not (math.isfinite(dt) and _parse.DT_RANGE[0] <= dt <= _parse.DT_RANGE[1]):
             raise OptionError(
-                f"--record-dt {dt!r} s is outside {_parse.DT_RANGE[0]:g} to {_parse.DT_RANGE[1]:g} s"
+                f"--record-dt {dt:g} s is outside {_parse.DT_RANGE[0]:g} to {_parse.DT_RANGE[1]:g} s"
             )
         step, acc, t0 = dt, data[:, 0], 0.0
         how = f"--record-dt {dt:g} s"
