@@ -197,16 +197,31 @@ class CommandResult:
     taper_peak_loss: float = 0.0
 
     def note(self) -> str:
-        """The command file's note line (source, component, scale, mass, source dt)."""
+        """The command file's note line: source, header values (station, component, event,
+        units, dt, npts, stated peak), the record's reading and processing history, scale,
+        mass, source dt, segment and taper."""
         prov = self.trace.provenance
-        desc = prov.description.split(" | ")
-        component = desc[1] if len(desc) > 1 else (desc[0] if desc[0] else "")
+        head = dict(prov.header)
+        if head:
+            what = ", ".join(
+                f"{k} {head[k]}" for k in ("station", "component", "event") if head.get(k)
+            )
+            stated = ", ".join(
+                f"{k} {head[k]}" for k in ("format", "units", "dt", "npts", "peak") if head.get(k)
+            )
+            component = "; ".join(x for x in (what, f"header: {stated}" if stated else "") if x)
+        else:
+            desc = prov.description.split(" | ")
+            component = desc[1] if len(desc) > 1 else (desc[0] if desc[0] else "")
+        # the record's history: reading and processing (the last step is make-command's own)
+        history = "; ".join(prov.history[:-1])
         taper = ", ".join(
             e for e, t in (("start", self.tapered_start), ("end", self.tapered_end)) if t
         )
         return (
             f"eft make-command: P_eff = -m*a_g (kip); record {Path(prov.source).name}"
             + (f" [{component}]" if component else "")
+            + (f" [history: {history}]" if history else "")
             + f"; scale {self.scale:.6g}; PGA {self.pga:.4g} g; mass {self.mass:.6g} kip*s^2/in"
             + f"; source dt {self.source_dt:g} s; segment {self.start:g}-{self.end:g} s"
             + (f"; cosine taper {self.taper:g} s at {taper}" if taper else "")

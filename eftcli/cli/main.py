@@ -90,9 +90,9 @@ def _root(
 
 def _register() -> None:
     # Each module adds its commands to the root app; imports stay light (no scipy etc.).
-    from . import config, design, export, identify, records, report, simulate, store
+    from . import config, design, export, identify, records, report, screen, simulate, store
 
-    for module in (config, records, identify, design, export, simulate, store, report):
+    for module in (config, records, screen, identify, design, export, simulate, store, report):
         module.register(app)
 
 

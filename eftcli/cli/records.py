@@ -23,8 +23,27 @@ class Units(StrEnum):
 class RecordFormat(StrEnum):
     """Record formats (see eftcli.records.FORMATS)."""
 
+    knet = "knet"
+    cosmos = "cosmos"
+    esm = "esm"
+    geonet = "geonet"
+    smc = "smc"
+    dmg = "dmg"
     at2 = "at2"
     text = "text"
+
+
+class Baseline(StrEnum):
+    """Baseline corrections (least-squares polynomial removed)."""
+
+    mean = "mean"
+    linear = "linear"
+    quadratic = "quadratic"
+    cubic = "cubic"
+
+
+#: Safety factor of ``--pga max`` on the largest scale passing the capacity check.
+PGA_MAX_SAFETY = 0.9
 
 
 def register(app: typer.Typer) -> None:
@@ -37,7 +56,8 @@ def register(app: typer.Typer) -> None:
 def make_command(
     record: Path = typer.Argument(
         ...,
-        help="Ground-motion record: PEER AT2, or text/CSV (1 column + --record-dt, or time,acceleration).",
+        help="Ground-motion record: PEER AT2, K-NET/KiK-net, COSMOS V1/V2/V2c, CSMIP/DMG V2, SMC, ESM, "
+        "GeoNet V1A/V2A, or text/CSV (1 column + --record-dt, or time,acceleration).",
     ),
     out: Path = typer.Option(
         ..., "--out", "-o", help="Command file to write (Appendix 5 format, kip)."
@@ -55,8 +75,18 @@ def make_command(
     scale: float | None = typer.Option(
         None, "--scale", help="Factor on the record's accelerations (dimensionless)."
     ),
-    pga: float | None = typer.Option(
-        None, "--pga", help="Scale the segment to this peak ground acceleration, g."
+    pga: str | None = typer.Option(
+        None,
+        "--pga",
+        callback=lambda v: _pga_value(v),
+        help="Scale the segment to this peak ground acceleration, g; 'max': the largest scale "
+        "passing eft check (needs --config, optionally --flow) times --safety.",
+    ),
+    safety: float = typer.Option(
+        PGA_MAX_SAFETY, "--safety", help="Safety factor on the largest passing scale of --pga max."
+    ),
+    flow: Path | None = typer.Option(
+        None, "--flow", help="Identified flow table for --pga max (as eft check --flow)."
     ),
     start: float | None = typer.Option(
         None, "--start", help="Start of the segment to use, s of record time."
@@ -80,6 +110,31 @@ def make_command(
     fmt: RecordFormat | None = typer.Option(
         None, "--format", help="Record format (default: detected)."
     ),
+    component: str | None = typer.Option(
+        None, "--component", help="Component of a multi-component file (label or 1-based position)."
+    ),
+    all_components: bool = typer.Option(
+        False,
+        "--all-components",
+        help="One command per component: OUT's name gets _<component> before its suffix.",
+    ),
+    differentiate: bool = typer.Option(
+        False, "--differentiate", help="Differentiate a velocity record (central differences)."
+    ),
+    baseline: Baseline | None = typer.Option(
+        None, "--baseline", help="Remove a least-squares baseline (off by default)."
+    ),
+    bandpass: str | None = typer.Option(
+        None,
+        "--bandpass",
+        help="Zero-phase Butterworth band-pass LOW:HIGH, Hz (LOW: or :HIGH for high/low-pass).",
+    ),
+    filter_order: int = typer.Option(4, "--filter-order", help="Butterworth order of each pass."),
+    window: str | None = typer.Option(
+        None,
+        "--window",
+        help="'arias': the 5-95% Arias-intensity segment instead of --start/--end.",
+    ),
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:
@@ -87,11 +142,9 @@ def make_command(
     from ..constants import G
     from ..errors import OptionError
     from ..fileio import check_output
-    from ..force_commands import make_command as build
-    from ..force_commands import write_command
-    from ..records import read_record
 
-    check_output(out, force)
+    if not all_components:
+        check_output(out, force)
     if plot is not None:
         check_output(plot, force)
     given = [
@@ -111,24 +164,156 @@ def make_command(
         from ..config import load_system
 
         m = load_system(config).require("structure.mass", "make-command")  # type: ignore[arg-type]
-    rec = read_record(
+    from ..records import component_names, read_records, select_component
+    from ..records.processing import prepare
+
+    traces = read_records(
         record,
         format=fmt.value if fmt else None,
         units=units.value if units else None,
         dt=record_dt,
     )
+    if all_components:
+        acc = [t for t in traces if t.units == "in/s^2"] or traces
+        chosen = list(zip(component_names(acc), acc, strict=True))
+    else:
+        chosen = [(None, select_component(traces, component, str(record)))]
+    band = _band(bandpass) if bandpass is not None else None
+    if window is not None and (start is not None or end is not None):
+        raise OptionError("give --window arias or --start/--end, not both")
+    for name, rec in chosen:
+        target = out if name is None else out.with_name(f"{out.stem}_{_safe(name)}{out.suffix}")
+        if name is not None:
+            check_output(target, force)
+        rec, w_start, w_end = prepare(
+            rec,
+            differentiate_velocity=differentiate,
+            baseline=baseline.value if baseline else None,
+            band=band,
+            order=filter_order,
+            window=window,
+        )
+        _make_one(
+            rec,
+            target,
+            m,
+            pga,
+            safety,
+            flow,
+            config,
+            scale,
+            w_start if window else start,
+            w_end if window else end,
+            dt,
+            taper,
+            max_force,
+            plot if name is None else None,
+            force,
+            record,
+        )
+
+
+def _pga_value(value: str | None) -> str | None:
+    """``--pga``: a number (g) or ``max``, checked by the option parser (one usage line)."""
+    if value is None or value.strip().lower() == "max":
+        return value
+    try:
+        float(value)
+    except ValueError:
+        raise typer.BadParameter(f"{value!r} is neither a PGA in g nor 'max'") from None
+    return value
+
+
+def _band(text: str) -> tuple[float | None, float | None]:
+    from ..errors import OptionError
+
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        low, high = (float(p) if p.strip() else None for p in parts)
+    except ValueError:
+        raise OptionError(
+            f"--bandpass must be LOW:HIGH in Hz (e.g. 0.1:25, 0.1: or :25), got {text!r}"
+        ) from None
+    return low, high
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-." else "_" for c in name).strip("_") or "component"
+
+
+def _make_one(
+    rec,
+    out,
+    m,
+    pga,
+    safety,
+    flow,
+    config,
+    scale,
+    start,
+    end,
+    dt,
+    taper,
+    max_force,
+    plot,
+    force,
+    record,
+):  # noqa: PLR0913
+    """Make, write and summarise one command (the shared body of make-command)."""
+    from ..errors import OptionError
+    from ..force_commands import make_command as build
+    from ..force_commands import write_command
+
+    pga_value: float | None = None
+    search = None
+    if pga is not None and pga.strip().lower() == "max":
+        if config is None:
+            raise OptionError("--pga max needs --config (the system file eft check reads)")
+        if scale is not None:
+            raise OptionError("give --scale or --pga, not both")
+        if not (0 < safety <= 1):
+            raise OptionError(f"--safety must be in (0, 1], got {safety:g}")
+        from ..config import load_system
+        from ..screen import max_passing_scale
+
+        curve = None
+        if flow is not None:
+            from ..flowtable import read_flow_table
+
+            curve = read_flow_table(flow)
+        search, _pga1 = max_passing_scale(
+            load_system(config), rec, curve, start=start, end=end, dt=dt, taper=taper
+        )
+        if search.scale <= 0:
+            raise OptionError(
+                f"{record}: no scale passes eft check ({search.binding_limit} fails at any scale)"
+            )
+        scale = safety * search.scale
+    elif pga is not None:
+        try:
+            pga_value = float(pga)
+        except ValueError:
+            raise OptionError(f"--pga must be a PGA in g or 'max', got {pga!r}") from None
     res = build(
         rec,
         mass=m,
         scale=scale,
-        pga=pga,
+        pga=pga_value,
         start=start,
         end=end,
         dt=dt,
         taper=taper,
         max_force=max_force,
     )
-    write_command(out, res.trace, res.note(), overwrite=force)
+    note_line = res.note()
+    if search is not None:
+        note_line += (
+            f"; --pga max: {safety:g} x the largest scale passing eft check {search.scale:.6g}"
+            f" (binding: {search.binding_limit})"
+        )
+    write_command(out, res.trace, note_line, overwrite=force)
     peak, t_peak = res.trace.peak()
     print_table(
         f"Effective-force command {out}",
@@ -145,10 +330,28 @@ def make_command(
             ("segment", f"{res.start:g} to {res.end:g}", "s"),
         ],
     )
+    if search is not None:
+        note(
+            f"--pga max: largest scale passing eft check {search.scale:.6g} (binding: "
+            f"{search.binding_limit}, {search.evaluations} checks) x safety {safety:g} = {res.scale:.6g}"
+        )
+    ratio = rec.dt / dt
+    if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0):
+        import numpy as np
+
+        seg = (rec.times() >= res.start - 1e-9) & (rec.times() <= res.end + 1e-9)
+        rec_peak = float(np.max(np.abs(rec.samples[seg]))) if seg.any() else 0.0
+        cmd_peak = abs(res.trace.peak()[0]) / (m * res.scale) if res.scale > 0 else 0.0
+        if rec_peak > 0 and cmd_peak < rec_peak * (1 - 1e-3) and res.taper_peak_loss <= 1e-3:
+            warn(
+                f"the record step {rec.dt:g} s is not a multiple of --dt {dt:g} s: the record's peak "
+                f"falls between output samples ({100 * (1 - cmd_peak / rec_peak):.2f}% lower on the grid); "
+                "choose a --dt that divides the record step"
+            )
     if res.taper_peak_loss > 1e-3:
         what = (
             "the command was scaled to reach the target anyway"
-            if pga is not None
+            if pga_value is not None
             else ("the command's peak is that much below the scaled record's")
         )
         warn(
@@ -210,16 +413,42 @@ def make_sweep(
 
 
 def show(
-    file: Path = typer.Argument(..., help="Command file (Appendix 5 format, kip)."),
+    file: Path = typer.Argument(
+        ..., help="Command file (Appendix 5 format, kip), or a record with --spectrum."
+    ),
+    spectrum: bool = typer.Option(
+        False,
+        "--spectrum",
+        help="FILE is a ground-motion record: its header values, PGA, Arias intensity, D5-95, "
+        "the 5%-damped pseudo-acceleration spectrum (g) and, with --config, Sa and the Fourier "
+        "amplitude at the structure's f_n.",
+    ),
+    config: Path | None = typer.Option(
+        None, "--config", "-c", help="System file, for f_n (with --spectrum)."
+    ),
+    damping: float = typer.Option(0.05, "--damping", help="Oscillator damping ratio (--spectrum)."),
+    component: str | None = typer.Option(
+        None, "--component", help="Component of a multi-component record (--spectrum)."
+    ),
+    units: Units | None = typer.Option(
+        None, "--units", help="Acceleration units of a text record (--spectrum)."
+    ),
+    record_dt: float | None = typer.Option(
+        None, "--record-dt", help="Time step of a one-column text record, s (--spectrum)."
+    ),
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:
-    """Read a command file back: N, time step, duration, peak and RMS (kip)."""
+    """Read a command file back: N, time step, duration, peak and RMS (kip); or, with
+    --spectrum, a ground-motion record's summary and response spectrum (g, s)."""
     from ..fileio import check_output
     from ..force_commands import read_command
 
     if plot is not None:
         check_output(plot, force)
+    if spectrum:
+        _show_record(file, config, damping, component, units.value if units else None, record_dt)
+        return
     trace = read_command(file)
     peak, t_peak = trace.peak()
     print_table(
@@ -244,3 +473,60 @@ def show(
         from ..plots.records import plot_command
 
         plot_command(trace, plot, overwrite=force)
+
+
+def _show_record(
+    file: Path,
+    config: Path | None,
+    damping: float,
+    component: str | None,
+    units: str | None,
+    record_dt: float | None,
+) -> None:
+    """The record summary and spectrum of ``eft show --spectrum``."""
+    from ..constants import G
+    from ..records import read_record
+    from ..records.processing import arias_intensity, significant_duration
+    from ..records.spectrum import DEFAULT_PERIODS, fourier_amplitude_at, response_spectrum
+
+    rec = read_record(file, units=units, dt=record_dt, component=component)
+    if rec.units != "in/s^2":
+        from ..errors import OptionError
+
+        raise OptionError(
+            f"{file}: a response spectrum needs an acceleration record, got {rec.units}"
+        )
+    peak, t_peak = rec.peak()
+    t5, t95 = significant_duration(rec)
+    rows = [(k, v, "") for k, v in rec.provenance.header]
+    rows += [
+        ("PGA", abs(peak) / G, "g"),
+        ("time of PGA", t_peak, "s"),
+        ("duration", rec.duration, "s"),
+        ("Arias intensity", float(arias_intensity(rec)[-1]), "in/s"),
+        ("significant duration D5-95", t95 - t5, "s"),
+        ("D5-95 window", f"{t5:.4g} to {t95:.4g}", "s"),
+    ]
+    if config is not None:
+        from ..config import load_system
+
+        f_n = load_system(config).natural_frequency_hz()
+        rows += [
+            ("structure f_n", f_n, "Hz"),
+            (
+                f"Sa(f_n), {100 * damping:g}% damping",
+                float(response_spectrum(rec, (1 / f_n,), damping).psa[0]),
+                "g",
+            ),
+            ("Fourier amplitude at f_n", fourier_amplitude_at(rec, f_n), "in/s"),
+        ]
+    print_table(f"Ground-motion record {file}", rows)
+    spec = response_spectrum(rec, DEFAULT_PERIODS[::4], damping)
+    print_table(
+        f"Pseudo-acceleration spectrum, {100 * damping:g}% damping",
+        [
+            (float(p), float(a), float(d))
+            for p, a, d in zip(spec.periods, spec.psa, spec.sd, strict=True)
+        ],
+        columns=("period (s)", "PSA (g)", "SD (in)"),
+    )

@@ -166,8 +166,62 @@ def differentiate(trace: Trace) -> Trace:
     )
 
 
+def prepare(
+    record: Trace,
+    *,
+    differentiate_velocity: bool = False,
+    baseline: str | None = None,
+    band: tuple[float | None, float | None] | None = None,
+    order: int = 4,
+    window: str | None = None,
+) -> tuple[Trace, float | None, float | None]:
+    """Apply the chosen processing steps in the field's order; none by default.
+
+    Order: differentiate (a velocity record), baseline correction, band-pass, then the
+    window (which only chooses the segment).  Returns ``(trace, start, end)``: ``start``
+    and ``end`` (s) are the Arias window with ``window="arias"``, else ``None``.
+
+    Raises
+    ------
+    OptionError
+        For an unknown baseline or window name, bad corners, or a velocity or displacement
+        record without ``differentiate_velocity`` (naming ``--differentiate``).
+    """
+    out = record
+    if out.units == PROJECT_UNITS[VELOCITY] and differentiate_velocity:
+        out = differentiate(out)
+    if out.units != PROJECT_UNITS[ACCELERATION]:
+        what = "velocity" if out.units == PROJECT_UNITS[VELOCITY] else "displacement"
+        hint = (
+            "; pass --differentiate to differentiate it (central differences, stated in the note)"
+            if what == "velocity"
+            else "; use the file's acceleration record"
+        )
+        raise OptionError(
+            f"{record.provenance.source} is a {what} record: an effective-force command needs a "
+            f"ground acceleration (--units cannot make it one){hint}"
+        )
+    if baseline is not None:
+        if baseline not in BASELINE_ORDERS:
+            raise OptionError(
+                f"--baseline must be one of {', '.join(BASELINE_ORDERS)}, got {baseline!r}"
+            )
+        out = remove_baseline(out, BASELINE_ORDERS[baseline])
+    if band is not None:
+        out = bandpass(out, band[0], band[1], order)
+    start = end = None
+    if window is not None:
+        if window != "arias":
+            raise OptionError(
+                f"--window must be 'arias' (5-95% significant duration), got {window!r}"
+            )
+        out, start, end = arias_window(out)
+    return out, start, end
+
+
 __all__ = [
     "BASELINE_ORDERS",
+    "prepare",
     "arias_intensity",
     "arias_window",
     "bandpass",

@@ -1,0 +1,213 @@
+"""eft screen and the record options of eft make-command / eft show on the command line."""
+
+from __future__ import annotations
+
+import csv
+
+import record_samples as rs
+from conftest import SAMPLE_DATA, SDOF_SYSTEM
+from typer.testing import CliRunner
+
+from eftcli.cli.main import app
+from eftcli.force_commands import read_command
+from eftcli.records.at2 import write_at2
+from eftcli.records.synthetic import synthetic_record
+
+RUN = CliRunner()
+
+
+def _records(tmp_path):
+    d = tmp_path / "recs"
+    d.mkdir()
+    write_at2(str(d / "a.at2"), synthetic_record(duration=6, pga=0.2), ("T", "E, S, 0"))
+    (d / "b.at2").write_text("junk\n")
+    return d
+
+
+def test_screen_writes_csv_and_warns_about_bad_files(tmp_path):
+    d = _records(tmp_path)
+    out, html = tmp_path / "screen.csv", tmp_path / "screen.html"
+    res = RUN.invoke(
+        app,
+        [
+            "screen",
+            str(d),
+            "--config",
+            str(SDOF_SYSTEM),
+            "--out",
+            str(out),
+            "--html",
+            str(html),
+            "--workers",
+            "1",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "1 of 2 files could not be screened" in res.output
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 2
+    for col in ("file", "format", "pga_g", "max_scale", "max_pga_g", "binding_limit", "error"):
+        assert col in rows[0]
+    good, bad = rows
+    assert good["error"] == "" and float(good["max_scale"]) > 0 and good["binding_limit"]
+    assert bad["error"] and bad["max_scale"] == ""
+    assert html.read_text().startswith("<!doctype html>")
+    # refuses to overwrite without --force
+    again = RUN.invoke(
+        app, ["screen", str(d), "--config", str(SDOF_SYSTEM), "--out", str(out), "--workers", "1"]
+    )
+    assert again.exit_code == 2 and "--force" in again.output
+
+
+def test_screen_exit_2_when_nothing_can_be_read(tmp_path):
+    (tmp_path / "x.at2").write_text("junk\n")
+    res = RUN.invoke(
+        app, ["screen", str(tmp_path / "x.at2"), "--config", str(SDOF_SYSTEM), "--workers", "1"]
+    )
+    assert res.exit_code == 2 and "none of the 1 files" in res.output
+
+
+def test_make_command_pga_max_passes_check_with_the_safety_factor(tmp_path):
+    out = tmp_path / "max.txt"
+    args = [
+        "make-command",
+        str(SAMPLE_DATA / "elcentro.at2"),
+        "--config",
+        str(SDOF_SYSTEM),
+        "--end",
+        "12",
+    ]
+    res = RUN.invoke(app, [*args, "--pga", "max", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    note = read_command(out).provenance.description
+    assert "--pga max: 0.9 x the largest scale passing eft check" in note
+    assert "station EL CENTRO ARRAY #9" in note and "component 180" in note
+    check = RUN.invoke(app, ["check", str(out), "--config", str(SDOF_SYSTEM)])
+    assert check.exit_code == 0, check.output
+    full = tmp_path / "full.txt"
+    res = RUN.invoke(app, [*args, "--pga", "max", "--safety", "1", "--out", str(full)])
+    s_max = read_command(full).samples
+    s_09 = read_command(out).samples
+    assert abs(s_09).max() / abs(s_max).max() == __import__("pytest").approx(0.9, rel=1e-6)
+
+
+def test_make_command_components_and_processing(tmp_path):
+    chans = [(1, "360 Deg"), (2, "90 Deg")]
+    x = [rs.signal(500, peak=100.0, seed=c) for c, _ in chans]
+    p = tmp_path / "r.V2c"
+    p.write_text(
+        "\n".join(
+            ln
+            for (c, d), v in zip(chans, x, strict=True)
+            for ln in rs.cosmos_channel(v, 0.01, c, d)
+        )
+        + "\n"
+    )
+    out = tmp_path / "c.txt"
+    res = RUN.invoke(
+        app, ["make-command", str(p), "--weight", "15.5", "--pga", "0.1", "--out", str(out)]
+    )
+    assert res.exit_code == 2 and "--component" in res.output and "360 Deg, 90 Deg" in res.output
+    res = RUN.invoke(
+        app,
+        [
+            "make-command",
+            str(p),
+            "--weight",
+            "15.5",
+            "--pga",
+            "0.1",
+            "--out",
+            str(out),
+            "--all-components",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert {f.name for f in tmp_path.glob("c_*.txt")} == {"c_360_Deg.txt", "c_90_Deg.txt"}
+    proc = tmp_path / "p.txt"
+    res = RUN.invoke(
+        app,
+        [
+            "make-command",
+            str(p),
+            "--component",
+            "2",
+            "--weight",
+            "15.5",
+            "--pga",
+            "0.1",
+            "--out",
+            str(proc),
+            "--baseline",
+            "linear",
+            "--bandpass",
+            "0.1:20",
+            "--window",
+            "arias",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    note = read_command(proc).provenance.description
+    assert "baseline correction: least-squares linear trend removed" in note
+    assert "Butterworth order 4 0.1-20 Hz band-pass, zero-phase" in note
+    assert "window: Arias intensity 5-95%" in note
+
+
+def test_velocity_record_is_refused_with_the_right_hint(tmp_path):
+    p = tmp_path / "v.VT2"
+    p.write_text(
+        "PEER\nE, S, 0\nVELOCITY TIME HISTORY IN UNITS OF CM/S\nNPTS=  7, DT= .0100 SEC\n"
+        + rs.at2_body()
+        + "\n"
+    )
+    out = tmp_path / "v.txt"
+    res = RUN.invoke(
+        app, ["make-command", str(p), "--weight", "15.5", "--out", str(out), "--taper", "0.01"]
+    )
+    assert (
+        res.exit_code == 2 and "velocity record" in res.output and "--differentiate" in res.output
+    )
+    assert "--units" in res.output  # says that --units cannot help
+    res = RUN.invoke(
+        app,
+        [
+            "make-command",
+            str(p),
+            "--weight",
+            "15.5",
+            "--out",
+            str(out),
+            "--taper",
+            "0.01",
+            "--differentiate",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "differentiated: velocity -> acceleration" in read_command(out).provenance.description
+
+
+def test_one_column_hint_names_record_dt(tmp_path):
+    p = tmp_path / "one.txt"
+    p.write_text("0\n0.1\n-0.1\n0\n")
+    res = RUN.invoke(
+        app,
+        [
+            "make-command",
+            str(p),
+            "--weight",
+            "15.5",
+            "--units",
+            "g",
+            "--out",
+            str(tmp_path / "o.txt"),
+        ],
+    )
+    assert res.exit_code == 2 and "--record-dt" in res.output
+
+
+def test_show_spectrum(tmp_path):
+    res = RUN.invoke(
+        app, ["show", str(SAMPLE_DATA / "elcentro.at2"), "--spectrum", "--config", str(SDOF_SYSTEM)]
+    )
+    assert res.exit_code == 0, res.output
+    assert "Sa(f_n), 5% damping" in res.output and "PSA (g)" in res.output
