@@ -12,9 +12,10 @@ grows almost in proportion to the scale (the force and the voltage exactly; the 
 spool opening and displacement nearly, but not exactly, because of friction, the nonlinear
 springs, the pressure term of Eq. (6.1) and the flow curve), so the search starts with a
 linear estimate from the check at scale 1 and refines it by the secant on log(utilisation)
-against log(scale) until a passing scale lies within :data:`ACCEPT` of the limit
-(utilisation 1): typically three checks instead of the fifteen of a bisection, with the
-largest passing scale within 0.3 % of the bisection's.
+against log(scale), then closes the bracket: it stops when a passing and a failing scale
+lie within :data:`ACCEPT` (0.2 %) of each other, so the largest passing scale is within
+0.2 % of the bisection's: typically five or six checks instead of the fifteen to twenty of a
+bisection.
 
 The check is reached through one adapter, :func:`utilisation`, the only code that reads a
 :class:`~eftcli.design.capacity.CapacityCheck`.
@@ -35,7 +36,8 @@ from .errors import EftError, OptionError
 from .flowtable import FlowCurve
 from .results import Result, quantity
 
-#: A passing scale is accepted when its utilisation is within this of 1 (the limit).
+#: The search stops when a passing and a failing scale lie within this fraction of each
+#: other: the largest passing scale is then within 0.2 % of the check's boundary.
 ACCEPT = 0.002
 #: Checks at most per record before the search falls back to bisection of its bracket.
 MAX_EVALUATIONS = 12
@@ -113,7 +115,7 @@ def largest_passing_scale(
     flow : FlowCurve, optional
         Identified flow curve (``eft check --flow``); default the linear K_v x_v.
     accept : float
-        Stop at a passing scale whose utilisation is at least ``1 - accept``.
+        Stop when a passing and a failing scale are within this fraction of each other.
 
     Returns
     -------
@@ -133,30 +135,38 @@ def largest_passing_scale(
     s, u = 1.0, run(1.0)
     if u.fixed_failure:
         return ScaleSearch(0.0, u.fixed_failure, math.inf, evaluations)
-    lo: tuple[float, Utilisation] | None = None  # largest passing
-    hi: tuple[float, Utilisation] | None = None  # smallest failing
+    lo: tuple[float, Utilisation] | None = None  # largest passing scale found
+    hi: tuple[float, Utilisation] | None = None  # smallest failing scale found
     prev: tuple[float, float] | None = None
+    kept = ""  # which end of the bracket the last step kept (Illinois)
+    weight = {"lo": 1.0, "hi": 1.0}
     while True:
-        if u.ratio <= 1.0:
+        moved = ""
+        if u.ratio <= 1.0 and u.passed:
             if lo is None or s > lo[0]:
-                lo = (s, u)
+                lo, moved = (s, u), "lo"
         elif hi is None or s < hi[0]:
-            hi = (s, u)
-        if lo is not None and lo[1].ratio >= 1.0 - accept:
-            break
-        if lo is not None and hi is not None and hi[0] / lo[0] - 1.0 <= accept:
-            break
+            hi, moved = (s, u), "hi"
+        if lo is not None and hi is not None:
+            if hi[0] / lo[0] - 1.0 <= accept:
+                break
+            # Illinois: an end kept twice in a row has its weight halved (no stagnation)
+            other = "hi" if moved == "lo" else "lo"
+            if moved:
+                weight[moved] = 1.0
+                weight[other] = weight[other] / 2 if kept == other else weight[other]
+                kept = other
         if evaluations >= max_evaluations:
             if lo is None:
                 raise EftError(
                     f"{command.provenance.source}: no passing scale found in {evaluations} checks"
                 )
             break
-        s_new = _next_scale(s, u.ratio, prev, lo, hi, accept)
+        s_new = _next_scale(s, u.ratio, prev, lo, hi, weight, accept)
         prev = (s, u.ratio)
         s, u = s_new, run(s_new)
     assert lo is not None
-    binding = hi[1].binding if hi is not None and hi[0] / lo[0] - 1 <= 4 * accept else lo[1].binding
+    binding = hi[1].binding if hi is not None else lo[1].binding
     return ScaleSearch(lo[0], binding, lo[1].ratio, evaluations)
 
 
@@ -166,28 +176,37 @@ def _next_scale(
     prev: tuple[float, float] | None,
     lo: tuple[float, Utilisation] | None,
     hi: tuple[float, Utilisation] | None,
+    weight: dict[str, float],
     accept: float,
 ) -> float:
-    """The next scale to check: the secant on log(ratio) vs log(scale) aimed just below 1."""
-    target = 1.0 - accept / 2
+    """The next scale to check.
+
+    The demand is nearly a power of the scale, so the search works on log(utilisation)
+    against log(scale).  Before a failing scale is known: the secant through the last two
+    checks, aimed a little beyond the limit so that the next check brackets it.  With a
+    bracket: regula falsi with the Illinois weights (superlinear, never stagnating on one
+    end), bisection where a demand is unbounded.
+    """
+    if lo is not None and hi is not None:
+        (a, ua), (b, ub) = (lo[0], lo[1].ratio), (hi[0], hi[1].ratio)
+        if not math.isfinite(ub) or ua <= 0.0:
+            return math.sqrt(a * b)
+        xa, xb = math.log(a), math.log(b)
+        fa, fb = weight["lo"] * math.log(ua), weight["hi"] * math.log(ub)
+        x = (xa * fb - xb * fa) / (fb - fa) if fb != fa else 0.5 * (xa + xb)
+        w = xb - xa
+        x = min(max(x, xa + 0.25 * accept), xb - 0.25 * accept) if w > accept else 0.5 * (xa + xb)
+        return math.exp(x)
     if not math.isfinite(ratio):
         return s / 2
     if ratio <= 0.0:
         return s * 10
-    if lo is not None and hi is not None and math.isfinite(hi[1].ratio) and lo[1].ratio > 0:
-        # bracketed: interpolate between its ends in log-log (the demand is nearly a power
-        # of the scale), kept inside the bracket
-        (a, ua), (b, ub) = (lo[0], lo[1].ratio), (hi[0], hi[1].ratio)
-        p = math.log(ub / ua) / math.log(b / a)
-        guess = a * (target / ua) ** (1.0 / p) if p > 0 else math.sqrt(a * b)
-        if not (a < guess < b):
-            guess = math.sqrt(a * b)
-        return guess
-    p = 1.0  # the check's demand is nearly proportional to the scale
+    p = 1.0
     if prev is not None and math.isfinite(prev[1]) and prev[1] > 0 and prev[0] != s:
         slope = math.log(ratio / prev[1]) / math.log(s / prev[0])
         if 0.3 <= slope <= 3.0:
             p = slope
+    target = 1.0 + accept if ratio <= 1.0 else 1.0 - accept
     return s * (target / ratio) ** (1.0 / p)
 
 

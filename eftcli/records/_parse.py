@@ -198,6 +198,9 @@ def parse_free(lines: Sequence[str], first: int, path: Path) -> tuple[np.ndarray
         For a token that is not a number (line and column named), a non-finite value, or
         more than :data:`MAX_POINTS` values.
     """
+    fast = _free_fast(lines)
+    if fast is not None:
+        return fast
     tokens: list[str] = []
     ends = np.empty(len(lines), dtype=np.int64)
     for i, line in enumerate(lines):
@@ -214,6 +217,28 @@ def parse_free(lines: Sequence[str], first: int, path: Path) -> tuple[np.ndarray
         k = int(np.argmax(bad))
         n = line_of(k, ends, first)
         raise FormatError(f"{where(path, n)}: value is not finite: {quote(tokens[k])}")
+    return values, ends
+
+
+_PLAIN = re.compile(r"[\s0-9eE+\-.]*")
+
+
+def _free_fast(lines: Sequence[str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The common case, blank-separated numbers only, at numpy speed (``None``: use the slow path)."""
+    text = "\n".join(lines)
+    if _PLAIN.fullmatch(text) is None:
+        return None
+    tokens = text.split()
+    if len(tokens) > MAX_POINTS:
+        return None
+    try:
+        with np.errstate(over="ignore"):
+            values = np.array(tokens, dtype=float)
+    except ValueError:  # touching values, "1.2.3", "--1": the slow path splits or names them
+        return None
+    if not np.all(np.isfinite(values)):
+        return None
+    ends = np.cumsum([len(ln.split()) for ln in lines], dtype=np.int64)
     return values, ends
 
 
