@@ -326,18 +326,21 @@ class Screening(Result):
         return [r for r in self.rows if r.error]
 
 
-def find_records(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
+def find_records(paths: Iterable[str | os.PathLike[str]], text: bool = False) -> list[Path]:
     """Record files of ``paths``: a file as given; a folder searched recursively for the
     suffixes of the registered formats (:data:`eftcli.records.RECORD_SUFFIXES`), hidden
-    files and folders skipped.  Sorted, without duplicates.
+    files and folders skipped.  Plain text and CSV files (.txt .csv .dat .tsv) are taken
+    from folders only with ``text`` (they need ``--units``, and folders hold other tables
+    too).  Sorted, without duplicates.
 
     Raises
     ------
     OptionError
         For a path that does not exist.
     """
-    from .records import RECORD_SUFFIXES
+    from .records import FORMATS, RECORD_SUFFIXES
 
+    skip = () if text else FORMATS["text"].suffixes
     out: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
@@ -347,6 +350,7 @@ def find_records(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
                     f.is_file()
                     and not any(x.startswith(".") for x in rel)
                     and f.suffix.lower() in RECORD_SUFFIXES
+                    and f.suffix.lower() not in skip
                 ):
                     out.append(f)
         elif p.exists():
@@ -469,7 +473,7 @@ def screen_records(
         When ``paths`` hold no record file.
     """
     options = options or ScreenOptions()
-    files = find_records(paths)
+    files = find_records(paths, text=options.units is not None)
     if not files:
         raise OptionError(
             "no record files found in "
