@@ -211,3 +211,21 @@ def test_show_spectrum(tmp_path):
     )
     assert res.exit_code == 0, res.output
     assert "Sa(f_n), 5% damping" in res.output and "PSA (g)" in res.output
+
+
+def test_warning_when_the_record_step_does_not_divide_the_output_step(tmp_path):
+    # a 0.005-s record on a 0.002-s grid: the peak sample (0.015 s) is not on the grid
+    p = tmp_path / "r.at2"
+    vals = [0.0, 0.01, 0.02, 0.08, -0.03, -0.02, 0.01, 0.0, 0.0, 0.0, 0.0]
+    p.write_text(
+        "PEER\nE, S, 0\nACCELERATION IN UNITS OF G\nNPTS=  11, DT= .0050 SEC\n"
+        + rs.at2_body(vals)
+        + "\n"
+    )
+    out = tmp_path / "o.txt"
+    res = RUN.invoke(
+        app, ["make-command", str(p), "--weight", "15.5", "--out", str(out), "--taper", "0.004"]
+    )
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())  # the console wraps long lines
+    assert "not a multiple of --dt 0.002 s" in text and "falls between output samples" in text

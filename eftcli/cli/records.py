@@ -42,6 +42,13 @@ class Baseline(StrEnum):
     cubic = "cubic"
 
 
+# Record options shared by make-command, show --spectrum and screen (defined once).
+UNITS = typer.Option(None, "--units", help="Acceleration units where the file does not state them.")
+RECORD_DT = typer.Option(None, "--record-dt", help="Time step of a one-column text record, s.")
+COMPONENT = typer.Option(
+    None, "--component", help="Component of a multi-component file (label or 1-based position)."
+)
+
 #: Safety factor of ``--pga max`` on the largest scale passing the capacity check.
 PGA_MAX_SAFETY = 0.9
 
@@ -101,18 +108,12 @@ def make_command(
     max_force: float | None = typer.Option(
         None, "--max-force", help="Refuse a command whose peak |force| exceeds this, kip."
     ),
-    units: Units | None = typer.Option(
-        None, "--units", help="Acceleration units where the file does not state them."
-    ),
-    record_dt: float | None = typer.Option(
-        None, "--record-dt", help="Time step of a one-column text record, s."
-    ),
+    units: Units | None = UNITS,
+    record_dt: float | None = RECORD_DT,
     fmt: RecordFormat | None = typer.Option(
         None, "--format", help="Record format (default: detected)."
     ),
-    component: str | None = typer.Option(
-        None, "--component", help="Component of a multi-component file (label or 1-based position)."
-    ),
+    component: str | None = COMPONENT,
     all_components: bool = typer.Option(
         False,
         "--all-components",
@@ -427,15 +428,9 @@ def show(
         None, "--config", "-c", help="System file, for f_n (with --spectrum)."
     ),
     damping: float = typer.Option(0.05, "--damping", help="Oscillator damping ratio (--spectrum)."),
-    component: str | None = typer.Option(
-        None, "--component", help="Component of a multi-component record (--spectrum)."
-    ),
-    units: Units | None = typer.Option(
-        None, "--units", help="Acceleration units of a text record (--spectrum)."
-    ),
-    record_dt: float | None = typer.Option(
-        None, "--record-dt", help="Time step of a one-column text record, s (--spectrum)."
-    ),
+    component: str | None = COMPONENT,
+    units: Units | None = UNITS,
+    record_dt: float | None = RECORD_DT,
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:

@@ -8,6 +8,7 @@ import typer
 
 from .common import CONFIG, FORCE, check_outputs, console, note, warn
 from .exit_codes import EXIT_INPUT
+from .records import RECORD_DT, UNITS, Units
 
 
 def register(app: typer.Typer) -> None:
@@ -27,12 +28,8 @@ def screen(
     html: Path | None = typer.Option(None, "--html", help="Write the table as an HTML page."),
     dt: float = typer.Option(0.002, "--dt", help="Command time step, s."),
     taper: float = typer.Option(0.5, "--taper", help="Cosine taper at a non-zero end, s."),
-    units: str | None = typer.Option(
-        None, "--units", help="Acceleration units of text records (g, m/s2, cm/s2, in/s2, ft/s2)."
-    ),
-    record_dt: float | None = typer.Option(
-        None, "--record-dt", help="Time step of one-column text records, s."
-    ),
+    units: Units | None = UNITS,
+    record_dt: float | None = RECORD_DT,
     all_components: bool = typer.Option(
         False,
         "--all-components",
@@ -60,7 +57,11 @@ def screen(
 
         curve = read_flow_table(flow)
     options = ScreenOptions(
-        dt=dt, taper=taper, units=units, record_dt=record_dt, all_components=all_components
+        dt=dt,
+        taper=taper,
+        units=units.value if units else None,
+        record_dt=record_dt,
+        all_components=all_components,
     )
     with Progress(
         TextColumn("screening"),

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FormatError, InputFileError
+from ..errors import FormatError, InputFileError, OptionError
 from ..fileio import check_input
 
 #: Largest record file read, bytes.  A record of 5 million samples written with 20
@@ -168,6 +168,15 @@ def check_dt(dt: float, path: Path, line: int | None, what: str = "time step") -
         "s",
         "a step in ms or a sample rate read as a step?" if dt > DT_RANGE[1] else "",
     )
+
+
+def check_stated_dt(given: float | None, step: float, path: Path, stated: str) -> None:
+    """A ``--record-dt`` must agree with the header's step (a wrong one would stretch the record).
+
+    ``stated`` says where the header states it, e.g. ``"DT = 0.01 s (line 4)"``.
+    """
+    if given is not None and abs(given - step) > 1e-9 * step:
+        raise OptionError(f"{path}: --record-dt {given:g} s disagrees with the header's {stated}")
 
 
 def check_npts(n: int, path: Path, line: int | None, what: str = "number of points") -> int:
@@ -336,6 +345,7 @@ __all__ = [
     "QUOTE_LIMIT",
     "check_dt",
     "check_npts",
+    "check_stated_dt",
     "fortran_layout",
     "head_text",
     "in_range",

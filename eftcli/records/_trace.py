@@ -90,6 +90,35 @@ def record_trace(
     )
 
 
+def read_blocks(
+    path: Path,
+    lines: list[str],
+    read_block: Callable[[int], tuple[list[Trace], int]],
+    what: str,
+) -> list[Trace]:
+    """The traces of a file of consecutive blocks (channels, components).
+
+    ``read_block(i)`` reads the block starting at line index ``i`` and returns its traces
+    and the index after it; blank lines between blocks are skipped.
+
+    Raises
+    ------
+    FormatError
+        When the file holds no block.
+    """
+    traces: list[Trace] = []
+    i = 0
+    while i < len(lines):
+        if not lines[i].strip():
+            i += 1
+            continue
+        got, i = read_block(i)
+        traces.extend(got)
+    if not traces:
+        raise FormatError(f"{path}: no {what} found")
+    return traces
+
+
 def quantity_of(trace: Trace) -> str:
     """The quantity of a record trace (from its units)."""
     for q, u in PROJECT_UNITS.items():

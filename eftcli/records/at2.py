@@ -77,10 +77,7 @@ def _read_at2(
     npts_s, dt_s = _dims(lines[dims_line])  # type: ignore[misc]
     npts = _parse.check_npts(_parse.to_int(npts_s, path, n_line, "NPTS"), path, n_line, "NPTS")
     file_dt = _parse.check_dt(_parse.to_float(dt_s, path, n_line, "DT"), path, n_line, "DT")
-    if dt is not None and abs(dt - file_dt) > 1e-9 * file_dt:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's DT = {file_dt:g} s (line {n_line})"
-        )
+    _parse.check_stated_dt(dt, file_dt, path, f"DT = {file_dt:g} s (line {n_line})")
     header = lines[:dims_line]
     text = "\n".join(header)
     found = find_unit(text)

@@ -31,9 +31,9 @@ import re
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError
 from . import _parse
-from ._trace import fixed_locator, record_trace
+from ._trace import fixed_locator, read_blocks, record_trace
 from ._units import quantity_word, unit_of
 
 SUFFIXES = (".v1", ".v2", ".v2c", ".v1c")
@@ -75,17 +75,7 @@ def _read_cosmos(
     OptionError
         When ``dt`` disagrees with the header.
     """
-    traces: list[Trace] = []
-    i = 0
-    while i < len(lines):
-        if not lines[i].strip():
-            i += 1
-            continue
-        got, i = _channel(path, lines, i, dt)
-        traces.extend(got)
-    if not traces:
-        raise FormatError(f"{path}: no COSMOS channel found")
-    return traces
+    return read_blocks(path, lines, lambda i: _channel(path, lines, i, dt), "COSMOS channel")
 
 
 def _expect(
@@ -152,10 +142,7 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
     step = _parse.check_dt(
         interval / 1000.0, path, None, "sampling interval (real header 62, ms/1000)"
     )
-    if dt is not None and abs(dt - step) > 1e-9 * step:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's sampling interval {step:g} s"
-        )
+    _parse.check_stated_dt(dt, step, path, f"sampling interval {step:g} s")
     joined = "\n".join(text)
     chan = _CHANNEL.search(joined)
     code = _CODE.search(text[4] if len(text) > 4 else "")

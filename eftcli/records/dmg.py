@@ -27,7 +27,7 @@ import re
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError
 from . import _parse
 from ._trace import fixed_locator, locator, record_trace
 from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, unit_of
@@ -117,10 +117,7 @@ def _section(
     n = i + 1
     npts = _parse.check_npts(_parse.to_int(m.group("n"), path, n, "number of points"), path, n)
     step = _parse.check_dt(_parse.to_float(m.group("dt"), path, n, "time step"), path, n)
-    if dt is not None and abs(dt - step) > 1e-9 * step:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's {step:g} s (line {n})"
-        )
+    _parse.check_stated_dt(dt, step, path, f"{step:g} s (line {n})")
     quantity = _QUANTITY[m.group("what").upper()]
     rest = m.group("rest")
     um = _UNITS.search(rest)

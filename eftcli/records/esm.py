@@ -73,11 +73,7 @@ def _read_esm(
         dt_line,
         "SAMPLING_INTERVAL_S",
     )
-    if dt is not None and abs(dt - step) > 1e-9 * step:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's SAMPLING_INTERVAL_S = "
-            f"{step:g} s (line {dt_line})"
-        )
+    _parse.check_stated_dt(dt, step, path, f"SAMPLING_INTERVAL_S = {step:g} s (line {dt_line})")
     u_text, u_line = get("UNITS")
     u = unit_of(u_text)
     if u is None:

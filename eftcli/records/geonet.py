@@ -20,9 +20,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError
 from . import _parse
-from ._trace import fixed_locator, record_trace
+from ._trace import fixed_locator, read_blocks, record_trace
 from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, unit_of
 
 SUFFIXES = (".v1a", ".v2a")
@@ -57,17 +57,7 @@ def _read_geonet(
     OptionError
         When ``dt`` disagrees with the header.
     """
-    traces: list[Trace] = []
-    i = 0
-    while i < len(lines):
-        if not lines[i].strip():
-            i += 1
-            continue
-        got, i = _component(path, lines, i, dt)
-        traces.extend(got)
-    if not traces:
-        raise FormatError(f"{path}: no GeoNet component found")
-    return traces
+    return read_blocks(path, lines, lambda i: _component(path, lines, i, dt), "GeoNet component")
 
 
 def _component(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[list[Trace], int]:
@@ -95,10 +85,7 @@ def _component(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[
     step = _parse.check_dt(
         float(rows[6][5]), path, h0 + 7, "sample interval (header row 7, column 6)"
     )
-    if dt is not None and abs(dt - step) > 1e-9 * step:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's sample interval {step:g} s"
-        )
+    _parse.check_stated_dt(dt, step, path, f"sample interval {step:g} s")
     words = text[1].split()
     comp = text[12].split()
     base = {

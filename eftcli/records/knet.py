@@ -90,10 +90,7 @@ def _read_knet(
     )
     _parse.in_range(freq, 1.0, 1e5, path, freq_line, "sampling frequency", "Hz")
     step = 1.0 / freq
-    if dt is not None and abs(dt - step) > 1e-9 * step:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's {freq:g} Hz (line {freq_line})"
-        )
+    _parse.check_stated_dt(dt, step, path, f"{freq:g} Hz (line {freq_line})")
     scale_text, scale_line = _field(path, head, "Scale Factor")
     m = _SCALE.match(scale_text)
     if m is None:

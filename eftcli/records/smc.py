@@ -21,7 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError
 from . import _parse
 from ._trace import fixed_locator, record_trace
 from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, unit_of
@@ -79,10 +79,7 @@ def _read_smc(
     npts = _parse.check_npts(int(ints[16]), path, n_int + 3, "number of points (integer 17)")
     rate = _parse.in_range(reals[1], 1.0, 1e5, path, n_real + 1, "sample rate (real 2)", "1/s")
     step = 1.0 / rate
-    if dt is not None and abs(dt - step) > 1e-9 * step:
-        raise OptionError(
-            f"{path}: --record-dt {dt:g} s disagrees with the header's sample rate {rate:g}/s"
-        )
+    _parse.check_stated_dt(dt, step, path, f"sample rate {rate:g}/s")
     d0 = n_real + REAL_LINES + ncom
     nlines = -(-npts // DATA_PER_LINE)
     values = _parse.parse_fixed(
