@@ -201,10 +201,11 @@ MAX_PGA = Limit(2.0, "g", "eftcli", "a peak ground acceleration of at most 2 g")
 MAX_WEIGHT = Limit(
     1000.0, "kip", "eftcli (Sections 4.4, 8.1)", "a structural weight of at most 1000 kip"
 )
-#: make-command warns when the peak played with ``--scale`` falls short of the scaled
-#: record's strongest sample by more than this fraction (a peak between output samples).
+#: make-command warns when the command's peak falls short of the record's strongest sample
+#: by more than this fraction: a peak between the output samples (a record step that the
+#: output step does not divide) or inside a taper window.
 MAX_PEAK_SHORTFALL = Limit(
-    0.005, "-", "eftcli", "the command's peak within 0.5% of the scaled record's"
+    0.001, "-", "eftcli", "the command's peak within 0.1% of the record's strongest sample"
 )
 
 __all__ = [

@@ -117,7 +117,7 @@ def test_bad_options_exit_2_without_output(tmp_path, args, match):
 @pytest.mark.parametrize(
     "make,match",
     [
-        (lambda p: _at2(p, header_npts=9), "NPTS=9 but the file holds 4"),
+        (lambda p: _at2(p, header_npts=9), "NPTS=9 (line 4) but the file holds 4"),
         (
             lambda p: (p / "r.at2").write_text("A\nB\nC\nno header\n1 2\n") and p / "r.at2",
             "no NPTS and DT",
@@ -253,9 +253,11 @@ def test_make_command_warns_when_scale_misses_the_records_peak(tmp_path):
     args = ["make-command", str(p), "--weight", "10", "--units", "g", "--record-dt", "0.005"]
     res = runner.invoke(app, [*args, "--scale", "1", "--taper", "0", "--out", str(out)])
     assert res.exit_code == 0, res.output
-    assert "20% below the scaled record's strongest sample" in res.output
+    text = " ".join(res.output.split())  # the console wraps long lines
+    assert "20.00% lower on the grid; the test plays a weaker record than scaled" in text
     res = runner.invoke(app, [*args, "--pga", "0.3", "--taper", "0", "--out", str(out), "--force"])
-    assert res.exit_code == 0 and "below the scaled record" not in res.output
+    text = " ".join(res.output.split())
+    assert res.exit_code == 0 and "the scale makes up for it" in text
 
 
 def test_show_warns_of_a_jump_and_of_content_above_20_hz(tmp_path):
