@@ -208,8 +208,15 @@ MAX_PEAK_SHORTFALL = Limit(
     0.001, "-", "eftcli", "the command's peak within 0.1% of the record's strongest sample"
 )
 
+#: make-command warns about a command longer than this (a record step given 10 times too
+#: large, or the wrong segment): strong motion lasts seconds to a few minutes.
+MAX_COMMAND_DURATION = Limit(
+    300.0, "s", "eftcli", "a command of at most 300 s (longer than any strong motion)"
+)
+
 __all__ = [
     "COMPENSATION_BAND",
+    "MAX_COMMAND_DURATION",
     "DAMPING_UNCERTAINTY",
     "DELAY_UNCERTAINTY",
     "FLOW_CURVE_UNCERTAINTY",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..limits import MAX_PEAK_SHORTFALL
+from ..limits import MAX_COMMAND_DURATION, MAX_PEAK_SHORTFALL
 from .common import FORCE, PLOT, note, print_table, warn
 
 
@@ -382,7 +382,7 @@ def _make_one(
         )
     if reach:
         warn(reach)
-    if res.trace.duration > MAX_COMMAND_DURATION:
+    if res.trace.duration > MAX_COMMAND_DURATION.value:
         warn(
             f"the command lasts {res.trace.duration:.4g} s: longer than any earthquake's strong "
             "motion; check the record's time step (--record-dt) and the segment (--start/--end)"
@@ -397,10 +397,6 @@ def _make_one(
 
         plot_command(res.trace, plot, title=f"P_eff = -m a_g from {record.name}", overwrite=force)
         note(f"figure {plot}")
-
-
-#: make-command warns about a command longer than this, s (a record step given 10x too large?).
-MAX_COMMAND_DURATION = 300.0
 
 
 def _actuator_reach(cfg, peak: float, allow_unusual: bool) -> str:

@@ -65,6 +65,13 @@ MAX_GAIN_SEARCHED = 20.0
 MAX_LEAKAGE_SEARCHED = 500.0
 #: Largest D gain searched for the D gain that would make a gain stable, s.
 MAX_D_GAIN_SEARCHED = 0.005
+#: Roots faster than this multiple of the structure's natural frequency belong to the
+#: servovalve and actuator (the ~60 Hz mode, 40 times the cart's 1.6 Hz); slower ones, but
+#: faster than :data:`SLOW_ROOT`, are the structural mode.
+FAST_ROOT = 4.0
+#: Roots slower than this multiple of the natural frequency are the real poles of leakage and
+#: friction-free drift, not the structural mode.
+SLOW_ROOT = 0.25
 
 
 @dataclass(frozen=True)
@@ -216,19 +223,8 @@ def _roots(plant: LinearModel, g: float, compensator: Compensator | None) -> np.
     return np.roots(loop_polynomial(plant, g, compensator))
 
 
-def _max_real(plant: LinearModel, g: float, compensator: Compensator | None) -> float:
-    return float(np.max(_roots(plant, g, compensator).real))
-
-
 def _fn(plant: LinearModel) -> float:
     return math.sqrt(plant.stiffness / plant.mass) if plant.stiffness > 0 else 2 * math.pi
-
-
-def stable_at(plant: LinearModel, p_gain: float, compensator: Compensator | None = None) -> bool:
-    """True when the start-up loop and (when given) the compensated loop are stable at ``p_gain``."""
-    if _max_real(plant, p_gain, None) >= 0:
-        return False
-    return compensator is None or _max_real(plant, p_gain, compensator) < 0
 
 
 def loop_limit(
@@ -245,7 +241,7 @@ def loop_limit(
 
     def fast_real(g: float) -> float:
         r = _roots(plant, g, compensator)
-        fast = r[np.abs(r) > 4.0 * w_n]
+        fast = r[np.abs(r) > FAST_ROOT * w_n]
         return float(np.max(fast.real)) if fast.size else -math.inf
 
     grid = np.geomspace(lo, MAX_GAIN_SEARCHED, 100)
@@ -257,12 +253,14 @@ def loop_limit(
                 lo if g == grid[0] else float(brentq(fast_real, prev, g, xtol=1e-12, rtol=1e-10))
             )
             r = _roots(plant, limit * (1 + 1e-9), compensator)
-            fast = r[np.abs(r) > 4.0 * w_n]
+            fast = r[np.abs(r) > FAST_ROOT * w_n]
             crossing = float(abs(fast[int(np.argmax(fast.real))]) / (2 * math.pi))
             break
         prev = g
     roots = _roots(plant, p_gain, compensator)
-    slow = roots[(np.abs(roots) <= 4.0 * w_n) & (roots.imag >= 0) & (np.abs(roots) > 0.25 * w_n)]
+    slow = roots[
+        (np.abs(roots) <= FAST_ROOT * w_n) & (roots.imag >= 0) & (np.abs(roots) > SLOW_ROOT * w_n)
+    ]
     if slow.size:
         worst = slow[int(np.argmin(-slow.real / np.abs(slow)))]
         zeta, f_s = float(-worst.real / abs(worst)), float(abs(worst) / (2 * math.pi))
@@ -400,7 +398,7 @@ def _hf_stable(plant: LinearModel, p_gain: float, compensator: Compensator | Non
     w_n = _fn(plant)
     for comp in (None, compensator) if compensator is not None else (None,):
         r = _roots(plant, p_gain, comp)
-        fast = r[np.abs(r) > 4.0 * w_n]
+        fast = r[np.abs(r) > FAST_ROOT * w_n]
         if fast.size and np.max(fast.real) >= 0:
             return False
     return True
@@ -510,5 +508,4 @@ __all__ = [
     "loop_limit",
     "loop_polynomial",
     "plant_model",
-    "stable_at",
 ]
