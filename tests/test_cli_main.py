@@ -64,6 +64,7 @@ COMMANDS = {
     "make-command",
     "make-sweep",
     "show",
+    "screen",
     "identify valve",
     "identify flow",
     "identify stiffness",

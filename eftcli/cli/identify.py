@@ -13,6 +13,7 @@ from pathlib import Path
 
 import typer
 
+from ..limits import FLOW_GAIN_RATIO
 from .common import (
     CONFIG_OPTIONAL,
     FORCE,
@@ -320,7 +321,8 @@ def flow(
         warn(
             f"the identified initial flow gain is {r.initial_flow_gain_ratio:.3g} x the specified K_v: "
             "check the units of the runs (time in s, displacement in in, spool as a fraction; "
-            "see --scale) before using this flow table"
+            f"see --scale) before using this flow table ({FLOW_GAIN_RATIO.text()}: eft check, "
+            "eft simulate and eft export refuse it)"
         )
     for run in r.run_points:
         note(

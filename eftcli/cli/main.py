@@ -94,9 +94,9 @@ def _root(
 
 def _register() -> None:
     # Each module adds its commands to the root app; imports stay light (no scipy etc.).
-    from . import config, design, export, identify, records, report, run, simulate, store
+    from . import config, design, export, identify, records, report, run, screen, simulate, store
 
-    for module in (config, records, identify, design, export, simulate, store, report, run):
+    for module in (config, records, screen, identify, design, export, simulate, store, report, run):
         module.register(app)
 
 

@@ -76,7 +76,7 @@ import numpy as np
 from ..data import Provenance, Run
 from ..errors import FormatError, OptionError
 from ..flowtable import CONTROL_POINTS, FlowCurve
-from ..limits import FLOW_GAIN_TOLERANCE
+from ..limits import FLOW_GAIN_RATIO
 from ..results import Column, Result, detail, quantity
 
 
@@ -157,11 +157,11 @@ class FlowResult(Result):
 
     @property
     def gain_plausible(self) -> bool | None:
-        """Whether the initial flow gain is within :data:`eftcli.limits.FLOW_GAIN_TOLERANCE`
-        of the specified K_v (``None`` without a specified K_v)."""
+        """Whether the initial flow gain over the specified K_v is within
+        :data:`eftcli.limits.FLOW_GAIN_RATIO` (``None`` without a specified K_v)."""
         if self.initial_flow_gain_ratio is None:
             return None
-        return abs(self.initial_flow_gain_ratio - 1.0) <= FLOW_GAIN_TOLERANCE.value
+        return FLOW_GAIN_RATIO.contains(self.initial_flow_gain_ratio)
 
     def tables(self) -> dict[str, dict[str, Column]]:
         """The ``flow_curve`` table of the campaign file (Table A3.1 with the spread)."""
