@@ -23,6 +23,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from .data import Provenance, Trace
 from .errors import FormatError, LimitExceededError, OptionError
 from .fileio import read_text, sha256_file, write_text
 from .limits import COMPENSATION_BAND, MAX_ENERGY_ABOVE_BAND, MAX_PGA, MAX_SCALE, MAX_WEIGHT
-from .results import Result, quantity
+from .results import Result, detail, quantity
 
 #: Lines 4-10 of a command file are blank; values start on this line (1-based).
 FIRST_VALUE_LINE = 11
@@ -614,6 +615,34 @@ def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> Comm
     )
 
 
+@dataclass(frozen=True)
+class CommandFile(Result):
+    """A command file (Appendix 5) as the campaign file records it (``commands/<name>``:
+    the file imported by :func:`eftcli.store_import.import_files`, which writes these keys
+    and the ``command`` table)."""
+
+    npts: int = quantity("", "Appendix 5", "points N")
+    dt: float = quantity("s", "Appendix 5", "time step")
+    duration: float = quantity("s", "", "(N - 1) dt")
+    peak_force: float = quantity("kip", "Eq. 1.2", "the sample of largest |P_eff| (signed)")
+    peak_time: float = quantity("s", "", "time of peak_force")
+    rms_force: float = quantity("kip", "", "RMS of the command")
+    command_note: str = quantity("", "Appendix 5", "the note of line 1")
+    trace: Trace | None = detail("the command, kip (from the recorded command table)")
+
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        t = tables.get("command")
+        if not t or "force" not in t or "time" not in t or len(t["time"]) < 2:
+            return {}
+        time = np.asarray(t["time"], dtype=float)
+        force = np.asarray(t["force"], dtype=float)
+        prov = Provenance("campaign file", None, "recorded command")
+        return {
+            "trace": Trace(force, float(time[1] - time[0]), "kip", "force", prov, float(time[0]))
+        }
+
+
 def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     """One-sided Fourier amplitude |FFT| * dt of a trace (units*s) against frequency (Hz)."""
     spec = np.abs(np.fft.rfft(trace.samples)) * trace.dt
@@ -622,6 +651,7 @@ def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
 
 __all__ = [
     "CommandContent",
+    "CommandFile",
     "CommandResult",
     "SweepResult",
     "command_content",

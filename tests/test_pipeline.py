@@ -149,9 +149,12 @@ def test_changed_input_reruns_only_the_steps_that_read_it(lab: Path) -> None:
 def test_changed_option_reruns_that_step_and_what_reads_its_outputs(lab: Path) -> None:
     toml = lab / "pipelines" / "lab3" / "pipeline.toml"
     text = toml.read_text()
-    # the same options, spelled with other spacing and comments: nothing to re-run
+    # the same options, spelled with other spacing and comments: no step re-runs but the
+    # report, which reads the pipeline file (its [campaign] table heads the test log)
     toml.write_text(text.replace("f-max = 10\n", "f-max   =  10   # Hz\n"))
-    assert would_run(eft("run", "lab3", "--dry-run")[1]) == set()
+    code, out = eft("run", "lab3", "--dry-run")
+    assert would_run(out) == {"report"}
+    assert "would run [report]: input pipelines/lab3/pipeline.toml changed" in out
     toml.write_text(text.replace("f-max = 10\n", "f-max = 8\n"))
     code, out = eft("run", "lab3", "--dry-run")
     assert "would run [commands/sweep]: its command line changed (--f-max 10 -> 8)" in out

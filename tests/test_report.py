@@ -1,11 +1,17 @@
-"""Tests of the campaign report (eftcli.report) and `eft report`, incl. a real headless browser."""
+"""Tests of the campaign report (eftcli.report, eftcli.report_sections, eftcli.report_findings)
+and `eft report`, on campaigns made by the commands themselves (`eft run` on the shipped
+sample runs, then one command that fails its check), with a real headless browser.
+"""
 
 from __future__ import annotations
 
+import html
+import json
 import re
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,187 +20,181 @@ from typer.testing import CliRunner
 
 from eftcli import store
 from eftcli.cli.main import app
-from eftcli.force_commands import make_sweep, write_command
-from eftcli.report import STEPS, Report, build_report
-from eftcli.report_findings import comparisons
-from eftcli.store_import import import_files
+from eftcli.report import build_report
+from eftcli.report_findings import comparisons, read_campaign
+from eftcli.report_sections import SECTIONS, result_type
+from eftcli.results import Result, quantity
+from eftcli.testlog import read_test_log
+
+# The campaign is built once per module; its tests share the worker that built it.
+pytestmark = pytest.mark.xdist_group("report")
 
 REPO = Path(__file__).resolve().parents[1]
-SYSTEM = REPO / "pipelines" / "sdof-cart" / "system.toml"
+CART = REPO / "pipelines" / "sdof-cart"
 CHROMIUM = shutil.which("chromium") or (
     "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None
 )
+CAMPAIGN = """
+[campaign]
+test-id = "LAB-TEST-7"
+date = 2026-12-13
+operator = "A. Operator"
+specimen = "the Table 4.1 cart"
+supply-pressure = 2.71
+header-sha256 = "{sha}"
+
+[campaign.equipment."load cell"]
+model = "LC-50"
+serial = "SN-4471"
+calibration = 2026-06-01
+"""
+
+
+def eft(*args: str) -> tuple[int, str]:
+    res = CliRunner().invoke(app, list(args))
+    if res.exception is not None and not isinstance(res.exception, SystemExit):
+        raise res.exception
+    return res.exit_code, res.output
+
+
+def _edit(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new)
+
+
+@dataclass(frozen=True)
+class Lab:
+    root: Path
+    build: Path
+    pipe: Path
+    printed: str  # what `eft report` printed
+
+    @property
+    def store(self) -> Path:
+        return self.build / "campaign.h5"
 
 
 @pytest.fixture(scope="module")
-def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A campaign with ok, failed, missing, absent and stale steps and known warnings."""
-    d = tmp_path_factory.mktemp("campaign")
-    camp = d / "campaign.h5"
-    # A lightly damped system: 1% < 2% must be warned about.
-    text = SYSTEM.read_text().replace("damping = 0.024 ", "damping_ratio = 0.01 ")
-    system = d / "system.toml"
-    system.write_text(text)
-    import_files(camp, "system", [system], inputs=[system])
-    store.record_result(
-        camp,
-        "identify/valve",
-        {"gain": 0.1, "natural_frequency_hz": 58.0, "damping_ratio": 0.8, "delay_ms": 4.4},
-        units={"delay_ms": "ms"},
+def lab(tmp_path_factory: pytest.TempPathFactory) -> Lab:
+    """The sdof-cart pipeline on the shipped sample runs (shorter commands), run by `eft run`;
+    then a third command (a 30 kip sweep) whose check fails, and `eft report` by hand."""
+    root = tmp_path_factory.mktemp("lab")
+    pipe = root / "pipelines" / "cart"
+    pipe.mkdir(parents=True)
+    shutil.copy(CART / "system.toml", pipe / "system.toml")
+    text = (
+        (CART / "pipeline.toml").read_text().replace("../../sample_data/", f"{REPO}/sample_data/")
     )
-    spool = np.round(np.linspace(-1, 1, 21), 1)
-    flow = 1003.0 * spool / (1 + 0.9 * np.abs(spool))
-    store.record_result(
-        camp,
-        "identify/flow",
-        {"initial_flow_gain": 1003.0},
-        tables={
-            "flow": {
-                "spool": spool,
-                "flow": flow,
-                "extrapolated": np.abs(spool) > 0.85,
-                "run_1in": flow * 1.01,
-            }
-        },
-    )
-    fv = d / "free_vibration.csv"
-    t = np.arange(0, 5, 0.01)
-    fv.write_text(
-        "time,displacement\n"
-        + "".join(
-            f"{a:.3f},{b:.6f}\n"
-            for a, b in zip(t, np.exp(-0.2 * t) * np.cos(2 * np.pi * 1.58 * t), strict=True)
-        )
-    )
-    store.record_result(
-        camp, "identify/damping", {"damping_ratio": 0.02, "natural_frequency_hz": 1.58}, inputs=[fv]
-    )
-    cmd = d / "sweep.txt"
-    write_command(cmd, make_sweep(2.0, 5.0, 8.0, 0.002).trace, "test sweep")
-    import_files(camp, "commands/sweep", [cmd])
-    store.record_result(
-        camp,
-        "check/sweep",
-        {
-            "verdict": "fail",
-            "checks": [
-                {
-                    "name": "required spool opening",
-                    "unit": "-",
-                    "value": 0.72,
-                    "limit": 0.6,
-                    "margin": -0.2,
-                    "passed": False,
-                }
-            ],
-        },
-        status="failed",
-        note="required spool opening exceeds 60%",
-        inputs=[cmd],
-    )
-    store.record_result(
-        camp, "export/header", {}, status="missing", note="eft export header is not available"
-    )
-    tt = np.arange(0, 4, 0.005)
-    store.record_result(
-        camp,
-        "rehearse/sweep",
-        {"peak_spool": 0.5},
-        tables={
-            "rehearse": {
-                "time": tt,
-                "command": np.sin(tt),
-                "force": 0.98 * np.sin(tt),
-                "spool": 0.65 * np.sin(tt),
-            }
-        },
-    )
-    # A step whose input changes after it ran: stale.
-    wobble = d / "wobble.csv"
-    wobble.write_text("a\n1\n")
-    store.record_result(
-        camp,
-        "identify/stiffness",
-        {"stiffness": 3.96},
-        units={"stiffness": "kip/in"},
-        inputs=[wobble],
-    )
-    wobble.write_text("a\n2\n")
-    return camp
+    text = _edit(text, "end = 21\n", "end = 6\n")
+    text = _edit(text, "duration = 32\n", "duration = 6\n")
+    text = re.sub(r"\n\[campaign\]\n.*?\nspecimen = [^\n]*\n", "\n", text, flags=re.S)  # ours below
+    assert "[campaign]" not in text and "[synth.valve-sweep]" in text
+    (pipe / "pipeline.toml").write_text(text + CAMPAIGN.format(sha="0" * 64))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(root)
+        code, out = eft("run", "cart")
+        assert code == 0, out
+        shutil.copy(root / "build/cart/report.html", root / "build/cart/go.html")
+        shutil.copy(root / "build/cart/eft_nonlinear.h", root / "eft_nonlinear.h")
+        text += "\n[commands.big]\n# 30 kip: beyond half the 35 kip actuator\namplitude = 30.0\nf-max = 5\nduration = 4\n"
+        (pipe / "pipeline.toml").write_text(text + CAMPAIGN.format(sha="0" * 64))
+        code, out = eft("run", "cart")
+        assert code == 1 and "[check/big] a capacity limit is exceeded" in out, out
+        assert not (root / "build/cart/report.html").exists()  # downstream of the check
+        code, out = eft(
+            "report", "build/cart/campaign.h5", "--log", "pipelines/cart/pipeline.toml",
+            "--out", "build/cart/nogo.html",
+        )  # fmt: skip
+        assert code == 0, out
+        assert "big: NO-GO" in out and "record: GO" in out
+    return Lab(root, root / "build" / "cart", pipe, out)
 
 
 @pytest.fixture(scope="module")
-def built(campaign: Path) -> Report:
-    """The report of the campaign, built once for the tests that read it."""
-    return build_report(campaign)
+def nogo(lab: Lab) -> str:
+    return (lab.build / "nogo.html").read_text()
 
 
-@pytest.fixture(scope="module")
-def report_file(campaign: Path) -> Path:
-    out = campaign.parent / "report.html"
-    res = CliRunner().invoke(app, ["report", str(campaign), "--out", str(out)])
-    assert res.exit_code == 0, res.output
+def _sections(html: str) -> dict[str, tuple[str, str]]:
+    """``{step: (data-status, inner HTML)}`` of each section of the page."""
+    out = {}
+    for m in re.finditer(
+        r'<section class="step" id="[^"]+" data-step="([^"]+)"(?: data-status="([^"]*)")?>(.*?)</section>',
+        html,
+        re.S,
+    ):
+        out[m.group(1)] = (m.group(2) or "", m.group(3))
     return out
 
 
-def test_warnings_first_and_each_kind_present(built: Report) -> None:
-    rep = built
-    html = rep.html
-    first_step = html.index('data-step="system"')
-    assert html.index('id="warnings"') < first_step
-    messages = [f.message for f in rep.findings]
-    assert any("1.00% of critical is below 2%" in m for m in messages)  # system damping 1%
-    assert not any("2.00% of critical" in m for m in messages)  # 2% identified: not below
-    assert any("simulated spool: spool opening 65%" in m for m in messages)
-    assert any("72%" in m for m in messages)  # the failed capacity check's demand
-    assert any(f.level == "error" and f.step == "check/sweep" for f in rep.findings)
-    assert any("FAILED: required spool opening 0.72 - (limit 0.6)" in m for m in messages)
-    stale = [f for f in rep.findings if "stale" in f.message]
-    assert [f.step for f in stale] == ["identify/stiffness"]
-    assert not any("peak_spool" in m for m in messages)  # 50%: no warning
+def test_first_screen_gives_the_verdict_of_each_command_with_its_reasons(lab, nogo) -> None:
+    check = json.loads((lab.build / "check-big.json").read_text())
+    assert check["verdict"] == "fail" and check["reasons"]
+    verdict = nogo[nogo.index('<section id="verdict"') :]
+    verdict = verdict[: verdict.index("</section>")]
+    cards = {
+        cmd: word
+        for word, cmd in re.findall(
+            r'data-word="([^"]+)"><span class="word">[^<]+</span><a[^>]*>([^<]+)</a>', verdict
+        )
+    }
+    assert cards == {"big": "NO-GO", "record": "GO", "sweep": "GO"}
+    for reason in check["reasons"][:2]:  # the check's own words, first screen
+        assert html.escape(reason) in verdict
+    # the verdict comes before the navigation, the test log and the warnings
+    assert nogo.index('id="verdict"') < nogo.index("<nav>") < nogo.index('id="testlog"')
+    assert nogo.index('id="testlog"') < nogo.index('id="warnings"')
+    go = (lab.build / "go.html").read_text()
+    assert 'data-verdict="go"' in go and 'data-verdict="no-go"' in nogo
 
 
-def test_every_step_has_a_section_and_absent_ones_say_not_run(built: Report) -> None:
-    rep = built
-    status = {s.step: s.status for s in rep.sections}
-    fixed = [p for p, _ in STEPS if not p.endswith("*")]
-    assert set(fixed) <= set(status)
-    assert status["export/header"] == "not run"  # recorded as missing
-    assert status["design/gain"] == "not run"  # never recorded
-    assert status["check/sweep"] == "failed" and status["identify/valve"] == "ok"
-    sections = re.findall(
-        r'<section class="step" id="([^"]+)" data-step="([^"]+)" data-status="([^"]+)"', rep.html
+def test_no_green_badge_beside_a_failed_number(lab, nogo) -> None:
+    sections = _sections(nogo)
+    assert sections["check/big"][0] == "failed" and sections["commands/big"][0] == "error"
+    assert sections["check/record"][0] == "ok"
+    for step, (status, inner) in sections.items():
+        if 'class="badge ok"' in inner or status == "ok":
+            assert 'class="fail"' not in inner and 'class="marg"' not in inner, step
+            assert "UNSTABLE" not in inner and "NO-GO" not in inner, step
+    # every failed row of the failed check is red, with its value and limit
+    check = json.loads((lab.build / "check-big.json").read_text())
+    inner = sections["check/big"][1]
+    failed = [r for r in check["checks"] if not r["passed"]]
+    assert inner.count('<td class="fail">FAIL</td>') == len(failed) > 0
+    assert inner.count('<td class="pass">ok</td>') == len(check["checks"]) - len(failed)
+
+
+def test_an_unstable_loop_is_a_failure_not_an_ok(tmp_path: Path) -> None:
+    """G_p = 1.0 on the cart: the loop as run is unstable (limit 0.8746 at G_p = 0.8059)."""
+    system = tmp_path / "system.toml"
+    system.write_text(_edit((CART / "system.toml").read_text(), "p_gain = 0.8059", "p_gain = 1.0"))
+    camp = tmp_path / "c.h5"
+    assert eft("config", "check", str(system), "--store", str(camp))[0] == 0
+    code, out = eft(
+        "design",
+        "gain",
+        "--config",
+        str(system),
+        "--out",
+        str(tmp_path / "g.json"),
+        "--store",
+        str(camp),
     )
-    assert {s for _, s, _ in sections} >= set(fixed)
-    assert {st for _, s, st in sections if s == "design/gain"} == {"not run"}
-    figures = {s.step: s.figures for s in rep.sections}
-    for step in (
-        "identify/valve",
-        "identify/flow",
-        "identify/damping",
-        "commands/sweep",
-        "rehearse/sweep",
-    ):
-        assert figures[step] == 1, step
-    assert rep.html.count("<img ") == sum(figures.values())
-
-
-def test_self_contained(report_file: Path) -> None:
-    html = report_file.read_text()
-    srcs = re.findall(r'<img[^>]* src="([^"]+)"', html)
-    assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
-    assert not re.search(r'(src|href)="(https?:|//|file:)', html)
-    assert "<link" not in html
-
-
-def test_cli_report_refuses_to_overwrite(campaign: Path, report_file: Path) -> None:
-    res = CliRunner().invoke(app, ["report", str(campaign), "--out", str(report_file)])
-    assert res.exit_code == 2 and "exists" in res.output
-    res = CliRunner().invoke(
-        app,
-        ["report", str(campaign.parent / "absent.h5"), "--out", str(campaign.parent / "x.html")],
+    assert code == 0, out
+    gain = json.loads((tmp_path / "g.json").read_text())
+    assert gain["stable"] is False and gain["p_gain_margin"] < 0
+    rep = build_report(camp)
+    status, inner = _sections(rep.html)["design/gain"]
+    assert status == "error" and 'class="badge ok"' not in inner
+    assert (
+        f"{100 * gain['p_gain_margin']:+.1f}%" in inner
+        and '<td class="fail">UNSTABLE</td>' in inner
     )
-    assert res.exit_code == 2 and not (campaign.parent / "x.html").exists()
+    errors = [f.message for f in rep.findings if f.level == "error" and f.step == "design/gain"]
+    assert errors and f"{gain['p_gain_limit']:.4g}" in errors[0]
+    # the margin is that of the loop as run, not of the P-only Routh limit
+    p_only = (gain["max_p_gain"] - gain["p_gain"]) / gain["max_p_gain"]
+    assert f"{100 * p_only:+.1f}%" not in inner
 
 
 def _chromium(args: list[str], timeout: float = 60.0) -> subprocess.CompletedProcess:
@@ -211,6 +211,7 @@ def _chromium(args: list[str], timeout: float = 60.0) -> subprocess.CompletedPro
                 "--disable-background-networking",
                 "--disable-component-update",
                 "--disable-sync",
+                "--hide-scrollbars",
                 f"--user-data-dir={profile}",
                 *args,
             ],
@@ -224,100 +225,245 @@ def _chromium(args: list[str], timeout: float = 60.0) -> subprocess.CompletedPro
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium (Debian package) is not installed")
-def test_renders_in_headless_chromium(report_file: Path, tmp_path: Path) -> None:
-    url = report_file.resolve().as_uri()
-    dom = _chromium(["--virtual-time-budget=5000", "--dump-dom", url])
+def test_no_go_is_visible_without_scrolling_in_headless_chromium(lab, tmp_path: Path) -> None:
+    page = lab.build / "nogo.html"
+    url = page.resolve().as_uri()
+    dom = _chromium(["--window-size=1400,900", "--virtual-time-budget=5000", "--dump-dom", url])
     assert dom.returncode == 0, dom.stderr[-2000:]
-    html = report_file.read_text()
-    n_img = html.count("<img ")
-    # the page's own script marks each decoded image; every one must have rendered
-    assert f'data-images="{n_img}:{n_img}"' in dom.stdout
-    assert (
-        dom.stdout.count('data-rendered="yes"') == n_img and 'data-rendered="no"' not in dom.stdout
+    m = re.search(r'<section id="verdict"[^>]*>', dom.stdout)
+    assert m is not None
+    tag = m.group(0)
+    # the page's script: the verdict box lies inside the window's viewport (of a 1400x900
+    # window; headless Chromium keeps part of the window's height for itself)
+    assert 'data-visible="yes"' in tag, tag
+    top, bottom, width, height = (
+        int(x) for x in re.search(r'data-box="([^"]+)"', tag).group(1).split(":")
     )
-    for sid in re.findall(r'<section class="step" id="([^"]+)"', html):
-        assert f'id="{sid}"' in dom.stdout
-    # the page's script marks each section laid out with a visible heading
+    assert width == 1400 and 600 < height <= 900 and 0 <= top < bottom <= height
+    # every figure decoded and every section laid out
+    html = page.read_text()
+    n_img = html.count("<img ")
+    assert n_img >= 8 and f'data-images="{n_img}:{n_img}"' in dom.stdout
     n_sec = html.count('<section class="step"')
-    assert n_sec >= len(STEPS) + 1  # every step and the warnings
     assert f'data-sections="{n_sec}:{n_sec}"' in dom.stdout
-    shown = re.findall(r'<section class="step"[^>]*data-shown="(yes|no)"', dom.stdout)
-    assert shown == ["yes"] * n_sec
-    shot = tmp_path / "shot.png"
-    res = _chromium(["--window-size=1100,2400", f"--screenshot={shot}", url])
+    # and independently of the script: the red of the NO-GO card is on the first screen
+    shot = tmp_path / "first.png"
+    res = _chromium(["--window-size=1400,900", f"--screenshot={shot}", url])
     assert res.returncode == 0 and shot.is_file(), res.stderr[-2000:]
     import matplotlib.image as mpimg
 
     img = mpimg.imread(shot)[..., :3]
-    assert img.shape[0] >= 2000 and img.shape[1] >= 1000
-    dark = (img.mean(axis=2) < 0.5).mean()
-    assert 0.005 < dark < 0.5, dark  # text and figures drawn, not a blank (or black) page
-    assert img.std() > 0.05
+    assert img.shape[:2] == (900, 1400)
+    red = np.abs(img - np.array([0xB0, 0x00, 0x20]) / 255).max(axis=2) < 0.08
+    green = np.abs(img - np.array([0x2A, 0x7A, 0x2A]) / 255).max(axis=2) < 0.08
+    assert red.sum() > 300 and green.sum() > 300  # the NO-GO card and the two GO cards
+    rows = np.flatnonzero(red.any(axis=1))
+    assert rows.max() < 450  # in the upper half: no scrolling needed
 
 
-def test_comparison_table_units_and_sign(campaign: Path, built: Report) -> None:
-    """Identified - system file, in the identified value's unit (ms for the valve delay)."""
-    from eftcli.config import load_system
+def test_numbers_are_the_commands_own(lab, nogo) -> None:
+    """The report's values are those the commands wrote (their JSON), read by attribute."""
+    valve = json.loads((lab.build / "valve.json").read_text())
+    damping = json.loads((lab.build / "damping.json").read_text())
+    gain = json.loads((lab.build / "gain.json").read_text())
+    sections = _sections(nogo)
+    from eftcli.report_html import fmt
 
-    td_ms = 1000.0 * load_system(SYSTEM).require("servovalve.delay")  # s in the system file
-    rows = {(c.step, c.key): c for c in comparisons(store.current_versions(campaign))}
-    delay = rows[("identify/valve", "delay_ms")]  # 4.4 ms identified
-    assert delay.unit == "ms" and delay.system_value == pytest.approx(td_ms)
-    assert delay.difference == pytest.approx(4.4 - td_ms)
-    assert delay.relative == pytest.approx((4.4 - td_ms) / td_ms)
-    assert td_ms > 4.4 / (1 - 0.1)  # the file's T_d is > 10% above 4.4 ms: a warning
-    k = rows[("identify/stiffness", "stiffness")]
-    assert k.difference == pytest.approx(0.0) and k.unit == "kip/in"
-    zeta = rows[("identify/damping", "damping_ratio")]  # 2% identified, 1% in the system file
-    assert zeta.difference == pytest.approx(0.01) and zeta.relative == pytest.approx(1.0)
-    html = built.html
-    table = html[html.index("Identified values against the system file") :]
-    table = table[: table.index("</table>")]
-    assert "<th>difference</th>" in table and "<th>relative</th>" in table
-    rel = f"{100 * (4.4 - td_ms) / td_ms:+.1f}%"
-    assert f"{4.4 - td_ms:+.4g}</td>" in table and rel in table and "+100.0%" in table
-    messages = [f.message for f in built.findings]
-    assert any("delay_ms 4.4 ms" in m and rel in m for m in messages)
-    assert not any("identified stiffness" in m for m in messages)  # 0%: no warning
+    inner = sections["identify/valve"][1]
+    for key in ("gain", "natural_frequency_hz", "damping_ratio", "delay_ms", "fit_rms_error"):
+        assert f'<td>{key}</td><td class="num">{fmt(valve[key])}</td>' in inner, key
+    inner = sections["identify/damping"][1]
+    lo, hi = damping["confidence_95"]["damping_ratio"]
+    assert f"<td>confidence_95.damping_ratio</td><td>[{fmt(lo, 4)}, {fmt(hi, 4)}]</td>" in inner
+    inner = sections["design/gain"][1]
+    assert f'<td class="num">{fmt(gain["p_gain_limit"])}</td>' in inner
+    assert f"{100 * gain['p_gain_margin']:+.1f}%" in inner
+    rows = {
+        r["name"]: r for r in json.loads((lab.build / "check-record.json").read_text())["checks"]
+    }
+    inner = sections["check/record"][1]
+    for name, row in rows.items():
+        cell = f'<td>{html.escape(name)}</td><td class="num">{fmt(row["value"])}</td>'
+        assert cell in inner, name
+    # the identified delay against the system file's 5.2 ms, in ms
+    camp = read_campaign(store.current_versions(lab.store), result_type)
+    delay = next(c for c in comparisons(camp) if c.key == "delay_ms")
+    assert delay.unit == "ms" and delay.system_value == pytest.approx(5.2)
+    assert delay.difference == pytest.approx(valve["delay_ms"] - 5.2)
 
 
-def test_comparison_never_mixes_units(tmp_path: Path) -> None:
-    from eftcli.config import load_system
+def test_figures_are_the_commands_figures_and_every_one_is_drawn(lab, nogo) -> None:
+    sections = _sections(nogo)
+    for step in (
+        "identify/valve", "identify/flow", "identify/stiffness", "identify/damping",
+        "design/gain", "commands/record", "commands/sweep", "commands/big",
+        "rehearse/record", "rehearse/sweep",
+    ):  # fmt: skip
+        assert sections[step][1].count("<img ") == 1, step
+    assert "rehearse/big" not in sections  # not run: downstream of the failed check
+    assert nogo.count("<img ") == 10 and "figure not drawn" not in nogo
+    # the table eft report prints says the same
+    for step in ("identify/valve", "rehearse/sweep"):
+        assert re.search(rf"{re.escape(step)}\s*.\s*ok\s*.\s*1", lab.printed), step
+
+
+def test_a_figure_that_fails_is_an_error_shown(lab, tmp_path: Path) -> None:
+    """A damping result imported without its records (eft store add of its JSON) cannot be
+    drawn: the report says so in the section and as an error, and the CLI prints it."""
+    camp = tmp_path / "c.h5"
+    code, out = eft("store", "add", str(camp), "identify/damping", str(lab.build / "damping.json"))
+    assert code == 0, out
+    code, out = eft("report", str(camp), "--out", str(tmp_path / "r.html"))
+    assert code == 0 and "error (identify/damping): figure not drawn" in out
+    status, inner = _sections((tmp_path / "r.html").read_text())["identify/damping"]
+    assert status == "error" and "no measured and fitted records" in inner
+
+
+def test_test_log_header_from_the_campaign_table(lab, nogo) -> None:
+    log = nogo[nogo.index('id="testlog"') :]
+    log = log[: log.index("</section>")]
+    for text in (
+        "LAB-TEST-7",
+        "2026-12-13",
+        "A. Operator",
+        "the Table 4.1 cart",
+        "LC-50",
+        "SN-4471",
+        "2026-06-01",
+    ):
+        assert f">{text}<" in log, text
+    assert (
+        '<td class="num">2.71</td>' in log and '<td class="num">2.65</td>' in log
+    )  # measured, design
+    assert log.count('class="blank"') >= 20  # laboratory, serials, calibrations, initials...
+    # the exported header's SHA-256 against the one compiled (all zeros: not the same)
+    header = store.read_version(lab.store, "export/header")
+    sha = next(o.sha256 for o in header.outputs if o.path.endswith("eft_nonlinear.h"))
+    assert f">{sha}<" in log and '<td class="fail">DIFFERENT</td>' in log
+    assert "error (export/header): the DSP was compiled with a header" in lab.printed
+    # the same header as exported: "same"; no [campaign] table: blanks to fill in
+    camp = lab.root / "header.h5"
+    assert (
+        eft("store", "add", str(camp), "export/header", str(lab.root / "eft_nonlinear.h"))[0] == 0
+    )
+    same = lab.root / "same.toml"
+    same.write_text(CAMPAIGN.format(sha=sha))
+    rep = build_report(camp, log=read_test_log(same))
+    assert '<td class="pass">same</td>' in rep.html
+    assert not any("compiled with a header" in f.message for f in rep.findings)
+    blank = build_report(camp).html
+    head = blank[blank.index('id="testlog"') :]
+    assert (
+        "LAB-TEST-7" not in head and head[: head.index("</section>")].count('class="blank"') >= 30
+    )
+
+
+@dataclass(frozen=True)
+class _Evaluated(Result):
+    ratio_fn: float = quantity("-", "Fig. 5.13", "force/command Fourier ratio near f_n")
+    verdict: str = quantity("", "", "pass or fail")
+
+
+def test_a_new_step_kind_plugs_in_with_one_section_declaration(lab, tmp_path: Path) -> None:
+    from eftcli.plots import new_figure
+    from eftcli.report_findings import Finding
+    from eftcli.report_sections import FigureSpec, Section, register_section
+
+    def figure(result, step, camp):
+        fig, axes = new_figure(1, 1)
+        axes[0, 0].plot([0, 1], [result.ratio_fn, result.ratio_fn])
+        return fig
+
+    def assess(result, step, camp):
+        return [] if result.verdict == "pass" else [Finding("error", step, "the test fails")]
 
     camp = tmp_path / "c.h5"
-    import_files(camp, "system", [SYSTEM], inputs=[SYSTEM])
-    td = load_system(SYSTEM).require("servovalve.delay")  # s
-    store.record_result(camp, "identify/valve", {"delay_ms": td + 0.0002}, units={"delay_ms": "s"})
-    store.record_result(
-        camp, "identify/stiffness", {"stiffness": 3.0}, units={"stiffness": "kip/ft"}
+    for name, r in (("one", _Evaluated(0.98, "pass")), ("two", _Evaluated(0.71, "fail"))):
+        store.record_result(camp, f"evaluate/{name}", **r.to_record().kwargs())
+    declared = register_section(
+        Section(
+            "evaluate/*",
+            "Evaluated test",
+            result=_Evaluated,
+            figures=(FigureSpec(figure, "ratio"),),
+            assess=assess,
+            group="Tests",
+        )
     )
-    rows = {(c.step, c.key): c for c in comparisons(store.current_versions(camp))}
-    assert rows[("identify/valve", "delay_ms")].difference == pytest.approx(0.0002)  # in s
-    assert ("identify/stiffness", "stiffness") not in rows  # kip/ft: not comparable
+    try:
+        rep = build_report(camp)
+    finally:
+        SECTIONS.remove(declared)
+    status = {s.step: (s.status, s.figures) for s in rep.sections}
+    assert status["evaluate/one"] == ("ok", 1) and status["evaluate/two"] == ("error", 1)
+    assert rep.html.index('id="g-s-Tests"') < rep.html.index('data-step="evaluate/one"')
+    assert '<td>ratio_fn</td><td class="num">0.71</td><td>-</td><td>Fig. 5.13</td>' in rep.html
+    assert any(f.step == "evaluate/two" and f.level == "error" for f in rep.findings)
 
 
-def test_displacement_beyond_yield_or_half_stroke(tmp_path: Path) -> None:
+def test_findings_from_real_outputs(lab, tmp_path: Path) -> None:
+    """Damping below 2% (a system file of 1%), a stale step, displacement beyond yield."""
     camp = tmp_path / "c.h5"
-    system = REPO / "pipelines" / "one-story" / "system.toml"  # yield 1.16 in, stroke 10 in
-    import_files(camp, "system", [system], inputs=[system])
-    store.record_result(
-        camp, "check/small", {"peak_displacement": 0.9}, units={"peak_displacement": "in"}
+    system = tmp_path / "system.toml"
+    system.write_text(
+        _edit((CART / "system.toml").read_text(), "damping = 0.024 ", "damping_ratio = 0.01 ")
     )
-    store.record_result(
-        camp, "check/big", {"peak_displacement": -1.3}, units={"peak_displacement": "in"}
+    assert eft("config", "check", str(system), "--store", str(camp))[0] == 0
+    fv = tmp_path / "fv.csv"
+    shutil.copy(REPO / "sample_data/sdof-cart/free_vibration.csv", fv)
+    static = REPO / "sample_data/sdof-cart/static_load.csv"
+    code, out = eft(
+        "identify",
+        "stiffness",
+        str(static),
+        "--bilinear",
+        "--out",
+        str(tmp_path / "k.json"),
+        "--store",
+        str(camp),
     )
-    store.record_result(
-        camp,
-        "rehearse/huge",
-        {"peak_displacement_expected": 5.5, "peak_displacement_simulated": 5.2},
-        units={"peak_displacement_expected": "in", "peak_displacement_simulated": "in"},
+    assert code == 0, out
+    code, out = eft(
+        "identify", "damping", str(fv), "--weight", "15.5", "--stiffness-from", str(tmp_path / "k.json"),
+        "--out", str(tmp_path / "d.json"), "--store", str(camp),
+    )  # fmt: skip
+    assert code == 0, out
+    lines = fv.read_text().splitlines()
+    lines[3] = lines[3] + "1"
+    fv.write_text("\n".join(lines) + "\n")  # changed after the fit: stale
+    one_story = tmp_path / "one.h5"  # yield displacement 1.16 in; the cart's record check
+    code, _ = eft(
+        "config", "check", str(REPO / "pipelines/one-story/system.toml"), "--store", str(one_story)
     )
-    found = build_report(camp).findings
-    by_step = {}
-    for f in found:
-        by_step.setdefault(f.step, []).append(f)
-    assert "check/small" not in by_step
-    assert [f.level for f in by_step["check/big"]] == ["warning"]
-    assert "1.3 in exceeds the yield displacement 1.16 in" in by_step["check/big"][0].message
-    huge = {f.level: f.message for f in by_step["rehearse/huge"]}
-    assert "half the actuator stroke 5 in" in huge["error"] and "5.5 in" in huge["error"]
+    assert code == 0
+    record = json.loads((lab.build / "check-record.json").read_text())
+    store.record_result(one_story, "check/record", record)
+    rep = build_report(camp)
+    messages = [(f.level, f.step, f.message) for f in rep.findings]
+    assert any(s == "system" and "1.00% of critical is below 2%" in m for _, s, m in messages)
+    assert not any(s == "identify/damping" and "of critical" in m for _, s, m in messages)
+    assert [s for lv, s, m in messages if "stale" in m] == ["identify/damping"]
+    assert _sections(rep.html)["identify/damping"][1].count('class="badge stale"') == 1
+    assert 'data-step="identify/damping" data-status="warning"' in rep.html
+    peak = record["peak_displacement"]
+    found = build_report(one_story).findings
+    beyond = [f for f in found if f.step == "check/record" and "yield displacement" in f.message]
+    assert (peak > 1.16) == bool(beyond)
+
+
+def test_self_contained_and_refuses_to_overwrite(lab, nogo) -> None:
+    srcs = re.findall(r'<img[^>]* src="([^"]+)"', nogo)
+    assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
+    assert not re.search(r'(src|href)="(https?:|//|file:)', nogo)
+    assert "<link" not in nogo
+    out = lab.build / "nogo.html"
+    code, text = eft("report", str(lab.store), "--out", str(out))
+    assert code == 2 and "exists" in text
+    code, text = eft("report", str(lab.build / "absent.h5"), "--out", str(lab.build / "x.html"))
+    assert code == 2 and not (lab.build / "x.html").exists()
+    bad = lab.root / "bad.toml"
+    bad.write_text('[campaign]\noperater = "x"\n')
+    code, text = eft(
+        "report", str(lab.store), "--log", str(bad), "--out", str(lab.build / "y.html")
+    )
+    assert code == 2 and "operater" in text and not (lab.build / "y.html").exists()

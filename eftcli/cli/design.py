@@ -133,9 +133,10 @@ def gain(
         )
     write_result(out, design.to_dict(), force)
     if plot is not None:
-        from ..plots.design import plot_gain
+        from ..plots import save_figure
+        from ..plots.design import gain_figure
 
-        plot_gain(design, plot, force)
+        save_figure(gain_figure(design), plot, force)
         note(f"wrote {plot}")
     record_step(store, "design/gain", design, inputs=[config])
 

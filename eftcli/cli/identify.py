@@ -165,9 +165,10 @@ def valve(
         )
     write_result(out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_valve
+        from ..plots import save_figure
+        from ..plots.identify import valve_figure
 
-        plot_valve(r, plot, force)
+        save_figure(valve_figure(r), plot, force)
         note(f"wrote {plot}")
     record_step(store, "identify/valve", r, inputs=[file, config])
 
@@ -335,9 +336,10 @@ def flow(
     result = r.to_dict()
     write_result(json_out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_flow
+        from ..plots import save_figure
+        from ..plots.identify import flow_figure
 
-        plot_flow(r, plot, force)
+        save_figure(flow_figure(r), plot, force)
         note(f"wrote {plot}")
     record_step(store, "identify/flow", r, inputs=[*runs, config])
 
@@ -389,9 +391,10 @@ def stiffness(
     result = r.to_dict()
     write_result(out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_stiffness
+        from ..plots import save_figure
+        from ..plots.identify import stiffness_figure
 
-        plot_stiffness(r, plot, force)
+        save_figure(stiffness_figure(r), plot, force)
         note(f"wrote {plot}")
     record_step(store, "identify/stiffness", r, inputs=[file])
 
@@ -552,9 +555,10 @@ def damping(
     result = r.to_dict()
     write_result(out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_damping
+        from ..plots import save_figure
+        from ..plots.identify import damping_figure
 
-        plot_damping(r, plot, force)
+        save_figure(damping_figure(r), plot, force)
         note(f"wrote {plot}")
     record_step(store, "identify/damping", r, inputs=[file, config, stiffness_from])
 

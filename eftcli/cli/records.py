@@ -383,9 +383,10 @@ def _make_one(
                 f"the segment does not {end_name} at zero: cosine taper of {res.taper:g} s applied at the {end_name}"
             )
     if plot is not None:
-        from ..plots.records import plot_command
+        from ..plots import save_figure
+        from ..plots.records import command_figure
 
-        plot_command(res.trace, plot, title=f"P_eff = -m a_g from {record.name}", overwrite=force)
+        save_figure(command_figure(res.trace, f"P_eff = -m a_g from {record.name}"), plot, force)
         note(f"figure {plot}")
 
 
@@ -448,11 +449,11 @@ def make_sweep(
     if res.tapered_end:
         note(f"f_max*T is not an integer: cosine taper of {taper:g} s applied at the end")
     if plot is not None:
-        from ..plots.records import plot_command
+        from ..plots import save_figure
+        from ..plots.records import command_figure
 
-        plot_command(
-            res.trace, plot, title=f"sinesweep {amplitude:g} kip, 0-{f_max:g} Hz", overwrite=force
-        )
+        title = f"sinesweep {amplitude:g} kip, 0-{f_max:g} Hz"
+        save_figure(command_figure(res.trace, title), plot, force)
 
 
 def show(
@@ -521,9 +522,10 @@ def show(
         if message:
             warn(message)
     if plot is not None:
-        from ..plots.records import plot_command
+        from ..plots import save_figure
+        from ..plots.records import command_figure
 
-        plot_command(trace, plot, overwrite=force)
+        save_figure(command_figure(trace), plot, force)
 
 
 def _show_record(

@@ -22,15 +22,26 @@ def report(
     title: str = typer.Option(
         None, "--title", help="Page title (default: from the campaign's directory)."
     ),
+    log: Path = typer.Option(
+        None,
+        "--log",
+        help="TOML file whose [campaign] table heads the test log (a pipeline file); "
+        "blanks to fill in by hand without it.",
+    ),
     force: bool = FORCE,
 ) -> None:
-    """Write the campaign report: warnings first, then each Appendix 3 step."""
+    """Write the campaign report: the go/no-go of each command first, the test log, the
+    warnings, then each Appendix 3 step."""
     from ..fileio import check_output, write_text
     from ..report import build_report
+    from ..testlog import read_test_log
 
     check_output(out, force)
-    rep = build_report(store, base=base, title=title)
+    test_log = None if log is None else read_test_log(log)
+    rep = build_report(store, base=base, title=title, log=test_log)
     write_text(out, rep.html, overwrite=force)
+    for v in rep.verdicts:
+        note(f"{v.command}: {v.word}" + "".join(f"\n  {r}" for r in v.reasons[:2]))
     print_table(
         f"{out}: {len(rep.sections)} sections",
         [(s.step, s.status, s.figures) for s in rep.sections],

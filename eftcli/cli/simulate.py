@@ -292,16 +292,12 @@ def simulate(
                 f"{res.saturated} DSP samples needed a flow beyond the compensator's flow table (held at full opening)"
             )
     if plot is not None:
-        from ..plots.simulate import plot_simulation
+        from ..plots import save_figure
+        from ..plots.simulate import rehearsal_figure, simulation_inputs
 
-        plot_simulation(
-            reh,
-            cmd,
-            plot,
-            cfg=cfg,
-            title=f"{command_file.name}: {compensation.value} compensation",
-            overwrite=force,
-        )
+        title = f"{command_file.name}: {compensation.value} compensation"
+        fig = rehearsal_figure(**simulation_inputs(reh, cfg, cmd), title=title)
+        save_figure(fig, plot, force)
         note(f"figure {plot}")
     note(f"wrote {out}")
     if len(reh.labels) == 1:

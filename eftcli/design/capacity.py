@@ -46,14 +46,15 @@ from ..config import SystemConfig
 from ..data import Trace
 from ..flowtable import FlowCurve
 from ..limits import MAX_END_FORCE, MAX_SPOOL_OPENING, MIN_DAMPING_RATIO, SIGNAL_RANGE
+from ..results import Result, quantity
 from .compensation import capacities
 
 _PURPOSE = "the capacity check (eft check)"
 
 
 @dataclass(frozen=True)
-class CheckItem:
-    """One line of the capacity check.
+class CheckItem(Result):
+    """One line of the capacity check (and of the go/no-go, :mod:`eftcli.design.gonogo`).
 
     Attributes
     ----------
@@ -74,16 +75,20 @@ class CheckItem:
     group : str
         What the row checks: ``"expected response"``, ``"command"``, ``"stability"``,
         ``"signals"``, ``"rehearsal"`` or ``"DSP header"``.
+
+    A row read back (:meth:`~eftcli.results.Result.from_dict` of :meth:`to_dict`, e.g. from
+    ``check.json`` or the campaign file) has the same margin and verdict: both are derived
+    from the value, the limit and the kind.
     """
 
-    name: str
-    value: float
-    limit: float
-    unit: str
-    kind: str
-    time: float | None
-    rule: str
-    group: str = "expected response"
+    name: str = quantity("", "Appendix 3", "what is checked")
+    value: float = quantity("", "", "demand, in the row's unit")
+    limit: float = quantity("", "", "limit, in the row's unit")
+    unit: str = quantity("", "", "unit of value and limit")
+    kind: str = quantity("", "", "max: value must not exceed limit; min: value must reach it")
+    time: float | None = quantity("s", "", "time of the demand (None for a property)")
+    rule: str = quantity("", "", "the rule and its source")
+    group: str = quantity("", "", "what the row checks", default="expected response")
 
     @property
     def margin(self) -> float:

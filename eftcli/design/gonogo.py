@@ -524,6 +524,15 @@ class GoNoGo(Result):
         """The robust summary of the row ``name`` (``None`` without ``robust``)."""
         return next((r for r in self.robust if r.name == name), None)
 
+    @property
+    def first_to_break(self) -> str:
+        """The row with the smallest margin over the corners and its corner, when it fails
+        there (empty when every corner passes, or without ``robust``)."""
+        worst = min(self.robust, key=lambda r: r.worst_margin, default=None)
+        if worst is None or worst.worst_margin >= 0:
+            return ""
+        return f"{worst.name} at {worst.worst_corner}"
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready result: ``verdict``, ``reasons``, ``checks`` (one dict per row, with
         ``worst_value``, ``worst_limit``, ``worst_margin``, ``worst_corner`` and
@@ -557,18 +566,57 @@ class GoNoGo(Result):
             "content": self.content.to_dict(),
         }
         if self.uncertainty is not None:
-            worst = min(self.robust, key=lambda r: r.worst_margin, default=None)
             out["robust"] = {
                 "uncertainty": self.uncertainty.to_dict(),
                 "corners": len(self.corners),
                 "corners_failed": self.corners_failed,
-                "first_to_break": (
-                    f"{worst.name} at {worst.worst_corner}"
-                    if worst is not None and worst.worst_margin < 0
-                    else ""
-                ),
+                "first_to_break": self.first_to_break,
             }
         return out
+
+    @classmethod
+    def from_dict(cls, data: Any, tables: Any = None) -> GoNoGo:
+        """The result from :meth:`to_dict` (``check.json``, or the campaign file's ``check/``
+        step): the rows with their robust summaries, the stability, rehearsal and content.
+
+        The corners are made again from the recorded uncertainties (they are not recorded
+        one by one); ``command`` is not recorded (empty).
+        """
+        from .loop import StabilityAssessment
+
+        rows = data.get("checks") or []
+        robust = data.get("robust") or {}
+        uncertainty = Uncertainty.from_dict(robust["uncertainty"]) if robust else None
+
+        def part(kind: Any, key: str) -> Any:
+            value = data.get(key)
+            return kind.from_dict(value) if isinstance(value, dict) else None
+
+        from ..force_commands import CommandContent
+
+        return cls(
+            command=str(data.get("command", "")),
+            verdict=str(data.get("verdict", "")),
+            reasons=tuple(data.get("reasons") or ()),
+            items=tuple(CheckItem.from_dict(r) for r in rows),
+            robust=tuple(RobustRow.from_dict(r) for r in rows if "worst_margin" in r),
+            uncertainty=uncertainty,
+            corners=uncertainty.corners() if uncertainty is not None else (),
+            stability=part(StabilityAssessment, "stability"),
+            rehearsal=part(Rehearsed, "rehearsal"),
+            content=part(CommandContent, "content"),
+            actuator_capacity=_float(data.get("actuator_capacity")),
+            flow_capacity=_float(data.get("flow_capacity")),
+            peak_displacement=_float(data.get("peak_displacement")),
+            flow_curve=str(data.get("flow_curve", "")),
+            compensation=str(data.get("compensation", "")),
+            corners_failed=int(robust.get("corners_failed", 0)),
+        )
+
+
+def _float(value: Any) -> float:
+    """A recorded number (``"inf"``/``"nan"`` written as text) as a float; NaN when absent."""
+    return math.nan if value is None else float(value)
 
 
 def _reasons(items, robust, verdict: str) -> tuple[str, ...]:

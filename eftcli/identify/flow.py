@@ -67,7 +67,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -177,6 +177,24 @@ class FlowResult(Result):
         for r in self.run_points or ():
             cols[r.name] = Column(r.flow)
         return {"flow_curve": cols}
+
+    @classmethod
+    def from_dict(cls, data: Any, tables: Any = None) -> FlowResult:
+        """The result from :meth:`to_dict`; with the recorded ``flow_curve`` table, the
+        runs' values at the control points too (``run_points``, without their samples)."""
+        result = super().from_dict(data, tables)
+        t = (tables or {}).get("flow_curve") or {}
+        names = [n for n in result.runs or () if n in t]
+        if not names:
+            return result
+        empty = np.zeros(0)
+        points = tuple(
+            RunFlowPoints(
+                n, np.asarray(t[n], dtype=float), np.zeros(len(t[n]), dtype=int), empty, empty
+            )
+            for n in names
+        )
+        return replace(result, run_points=points)
 
     @classmethod
     def _details(cls, tables: Any) -> dict[str, Any]:

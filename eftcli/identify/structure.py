@@ -45,7 +45,7 @@ import numpy as np
 from ..constants import G
 from ..data import Run
 from ..errors import ConvergenceError, OptionError
-from ..results import Result, detail, quantity
+from ..results import Column, Result, detail, quantity
 
 # -- stiffness ---------------------------------------------------------------------------
 
@@ -73,6 +73,24 @@ class StiffnessResult(Result):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", "linear" if self.stiffness_2 is None else "bilinear")
+
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The measured points as the ``static_load`` table (for the figure of the report)."""
+        if self.displacement is None or self.force is None:
+            return {}
+        return {
+            "static_load": {
+                "displacement": Column(self.displacement, "in"),
+                "force": Column(self.force, "kip"),
+            }
+        }
+
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        t = tables.get("static_load")
+        if not t or "displacement" not in t or "force" not in t:
+            return {}
+        return {"displacement": np.asarray(t["displacement"]), "force": np.asarray(t["force"])}
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Fitted restoring force at displacement ``x`` (in), kip."""
@@ -309,6 +327,27 @@ class DampingResult(Result):
             noise = max(self.noise_rms, floor)
             ratio = self.rms_error / noise if noise > 0 else None
         object.__setattr__(self, "residual_to_noise", ratio)
+
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The fitted part of the record, measured and fitted, as the ``free_vibration``
+        table (for the figure of the report)."""
+        if self.time is None or self.measured is None or self.fitted is None:
+            return {}
+        unit = self.response_unit
+        return {
+            "free_vibration": {
+                "time": Column(self.time, "s"),
+                "measured": Column(self.measured, unit),
+                "fitted": Column(self.fitted, unit),
+            }
+        }
+
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        t = tables.get("free_vibration")
+        if not t or not all(k in t for k in ("time", "measured", "fitted")):
+            return {}
+        return {k: np.asarray(t[k], dtype=float) for k in ("time", "measured", "fitted")}
 
     @property
     def response_unit(self) -> str:

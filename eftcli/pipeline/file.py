@@ -28,6 +28,10 @@ list).  Paths are relative to the pipeline file.  Layout::
     [synth.valve-sweep]                    # eft run <pipeline> --sample-data: eft synth
     noise = 0.01                           # options making each run of [runs]
 
+    [campaign]                             # the test log's header (eftcli.testlog)
+    test-id = "CART-01"
+    operator = "..."
+
 Which tables and keys are valid follows from the step registry
 (:mod:`eftcli.pipeline.registry`); the options themselves are checked against the
 commands when the command lines are made (:mod:`eftcli.pipeline.plan`).
@@ -78,6 +82,8 @@ class Pipeline:
         ``{dotted table: {option: value}}`` of the step option tables (``"identify.valve"``).
     synth : dict
         ``{synth command: {option: value}}`` of the ``[synth]`` tables.
+    campaign : eftcli.testlog.TestLog or None
+        The ``[campaign]`` table (the report's test-log header), checked; ``None`` without.
     """
 
     name: str
@@ -87,6 +93,7 @@ class Pipeline:
     commands: dict[str, dict[str, Any]]
     options: dict[str, dict[str, Any]] = field(default_factory=dict)
     synth: dict[str, dict[str, Any]] = field(default_factory=dict)
+    campaign: Any = None
 
     @property
     def directory(self) -> Path:
@@ -193,7 +200,9 @@ def load_pipeline(path: str | os.PathLike[str]) -> Pipeline:
 
     options: dict[str, dict[str, Any]] = {}
     tables = _option_tables()
-    known_top = {"system", "runs", "commands", "synth"} | {t.split(".")[0] for t in tables}
+    known_top = {"system", "runs", "commands", "synth", "campaign"} | {
+        t.split(".")[0] for t in tables
+    }
     for key in data:
         if key not in known_top:
             raise ConfigError(
@@ -223,7 +232,12 @@ def load_pipeline(path: str | os.PathLike[str]) -> Pipeline:
                 + ", ".join(f"synth.{k}" for k in SYNTH_RUNS)
             )
         synth[kind] = _table(value, f"{where}: [synth.{kind}]")
-    return Pipeline(name, p, system, runs, commands, options, synth)
+    campaign = None
+    if "campaign" in data:
+        from ..testlog import campaign_log
+
+        campaign = campaign_log(data["campaign"], f"{where}: [campaign]", source=where)
+    return Pipeline(name, p, system, runs, commands, options, synth, campaign)
 
 
 def _table_of_tables(value: Any, where: str) -> dict[str, Any]:

@@ -11,7 +11,8 @@ A recorded step is *up to date* (:func:`freshness`) when the campaign file's cur
 version of it ran without failing, with the same command line, and every input has the
 SHA-256 recorded then - and the files it writes still exist.  Nothing else is kept (no
 stamp files): the campaign file is the record.  The report, which the campaign file does
-not record, is up to date when it is newer than the campaign file.
+not record, is up to date when it is newer than the campaign file and than its inputs (the
+pipeline file, whose ``[campaign]`` table heads it).
 
 Paths on the command lines are relative to the working directory when they lie inside it
 (so a pipeline run from the repository root prints ``sample_data/...`` and ``build/...``),
@@ -29,7 +30,19 @@ from typing import Any
 
 from ..errors import ConfigError, OptionError
 from .file import SYNTH_RUNS, Pipeline
-from .registry import STEPS, Entry, Import, Out, Output, Runs, Step, Store, System, _Options
+from .registry import (
+    STEPS,
+    Entry,
+    Import,
+    Out,
+    Output,
+    PipelineFile,
+    Runs,
+    Step,
+    Store,
+    System,
+    _Options,
+)
 
 #: Name of the campaign file in a pipeline's build directory.
 CAMPAIGN = "campaign.h5"
@@ -297,6 +310,10 @@ def _make_task(
             inputs.append(text)
         elif isinstance(token, Store):
             args.append(display(build / CAMPAIGN, cwd))
+        elif isinstance(token, PipelineFile):
+            text = display(pipeline.path, cwd)
+            args.append(text)
+            inputs.append(text)
         elif isinstance(token, Runs):
             files = pipeline.runs.get(token.key)
             if not files:
@@ -476,6 +493,9 @@ def freshness(task: Task, current: Any, store: Path, cwd: Path) -> str:
         written = min((cwd / o).stat().st_mtime for o in task.outputs) if task.outputs else 0.0
         if store.stat().st_mtime > written:
             return f"the campaign file {display(store, cwd)} changed since it was written"
+        for inp in task.inputs:  # e.g. the pipeline file's [campaign] table of the report
+            if (cwd / inp).is_file() and (cwd / inp).stat().st_mtime > written:
+                return f"input {inp} changed since it was written"
         return ""
     if current is None:
         return "not run yet (no version in the campaign file)"

@@ -38,11 +38,14 @@ from typing import Any
 from ..config import SystemRecord
 from ..design.compensation import CompensationDesign
 from ..design.flowtest import FlowTestPlan
+from ..design.gonogo import GoNoGo
 from ..design.stability import GainDesign
 from ..errors import OptionError
+from ..force_commands import CommandFile
 from ..identify.flow import FlowResult
 from ..identify.structure import DampingResult, StiffnessResult
 from ..identify.valve import ValveResult
+from ..simulate.results import SimulationSummary
 
 
 # -- sources of argument values -----------------------------------------------------------
@@ -54,6 +57,11 @@ class System:
 @dataclass(frozen=True)
 class Store:
     """The pipeline's campaign file (``<build>/campaign.h5``)."""
+
+
+@dataclass(frozen=True)
+class PipelineFile:
+    """The pipeline file itself (an input of the step: its ``[campaign]`` table)."""
 
 
 @dataclass(frozen=True)
@@ -96,9 +104,10 @@ class _Options:
 
 SYSTEM = System()
 STORE = Store()
+PIPELINE_FILE = PipelineFile()
 OPTIONS = _Options()
 
-Token = str | System | Store | Runs | Out | Output | Entry | _Options
+Token = str | System | Store | PipelineFile | Runs | Out | Output | Entry | _Options
 
 
 @dataclass(frozen=True)
@@ -358,6 +367,7 @@ _COMMAND_STEP = {
     "options": "commands.{item}",
     "each": "commands",
     "record": Import((Out("commands/{item}.txt"),)),
+    "result": CommandFile,
 }
 register(
     Step(
@@ -397,6 +407,7 @@ register(
         ),
         options="check",
         each="commands",
+        result=GoNoGo,
     )
 )
 register(
@@ -477,6 +488,7 @@ register(
         each="commands",
         after=("check/{item}",),
         record=Import((Out("rehearse/{item}.h5"),), max_rows=20000, units=_rehearsal_units),
+        result=SimulationSummary,
     )
 )
 register(
@@ -485,7 +497,7 @@ register(
         target="report",
         title="Test log: the campaign report",
         command=("report",),
-        args=(STORE, OPTIONS, "--out", Out("report.html"), "--force"),
+        args=(STORE, "--log", PIPELINE_FILE, OPTIONS, "--out", Out("report.html"), "--force"),
         options="report",
         after=("*",),
         recorded=False,
@@ -497,6 +509,7 @@ __all__ = [
     "COMMAND_FILE",
     "FLOW_TABLE",
     "OPTIONS",
+    "PIPELINE_FILE",
     "STEPS",
     "STORE",
     "SYSTEM",
@@ -504,6 +517,7 @@ __all__ = [
     "Import",
     "Out",
     "Output",
+    "PipelineFile",
     "Runs",
     "Step",
     "find",

@@ -1,40 +1,47 @@
-"""Figures of the design step: maximum P gain against leakage (Fig. 7.2) and the pole map."""
+"""Figure of the design step: maximum P gain against leakage (Fig. 7.2) and the pole map."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 
-from . import new_figure, save_figure
+from . import finish, new_figure
 
 
-def plot_gain(design, path: str | os.PathLike[str], overwrite: bool = False) -> Path:
-    """Write the Fig. 7.2 curve (when computed) and the pole map at the chosen gain.
+def gain_figure(design):
+    """The Fig. 7.2 curve (when computed) and the pole map of the P-only model at the gain.
 
     Parameters
     ----------
     design : eftcli.design.stability.GainDesign
-    path : path-like
-        PNG file.
-    overwrite : bool
-        Replace an existing file.
+        The result of ``eft design gain`` (or read back from the campaign file).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left (with a leakage curve): the largest stable G_p against C_l, of the P-only
+        model of Appendix 3 (the thesis's Fig. 7.2) and of the loop as run (PD controller,
+        the DSP's start-up and the compensated loop: the limit ``eft check`` applies), the
+        system file's G_p and C_l.  Right: the poles of the P-only model at G_p, those in
+        the right half-plane in red; the title gives both verdicts.
     """
     result, curve = design.result, design.curve
     ncols = 2 if curve is not None else 1
-    fig, axes = new_figure(1, ncols, figsize=(5.0 * ncols, 3.8))
-    axes = np.atleast_1d(axes)
+    fig, axes = new_figure(1, ncols, width=5.0 * ncols, row_height=3.9)
+    axes = axes[0]
     if curve is not None:
         ax = axes[0]
-        ax.plot(curve.leakage, curve.max_p_gain, "k-o", ms=3)
+        ax.plot(curve.leakage, curve.max_p_gain, "k-o", ms=3, lw=1.0, label="P only (Fig. 7.2)")
+        if curve.max_p_gain_as_run is not None:
+            ax.plot(
+                curve.leakage, curve.max_p_gain_as_run, "-s", color="C0", ms=3, lw=1.0,
+                label="loop as run (eft check)",
+            )  # fmt: skip
         ax.axvline(result.leakage, color="0.5", ls="--", lw=0.8, label=f"C_l = {result.leakage:g}")
-        ax.axhline(result.p_gain, color="0.5", ls=":", lw=0.8, label=f"G_p = {result.p_gain:.4g}")
-        ax.legend(fontsize=8, loc="upper left")
+        ax.axhline(result.p_gain, color="C3", ls=":", lw=1.0, label=f"G_p = {result.p_gain:.4g}")
         ax.set_xlabel("proportional leakage C_l (in^3/s/ksi)")
         ax.set_ylabel("maximum controller P gain G_p (-)")
-        ax.set_title("Maximum P gain vs leakage (Fig. 7.2)")
-        ax.grid(True, lw=0.3)
+        ax.set_title("Maximum P gain against leakage (Fig. 7.2)", fontsize=9)
+        ax.legend(fontsize=7, loc="upper left")
     ax = axes[-1]
     poles = result.pole_list()
     re = np.array([p.real for p in poles])
@@ -51,14 +58,21 @@ def plot_gain(design, path: str | os.PathLike[str], overwrite: bool = False) -> 
                 textcoords="offset points",
                 xytext=(-8, 6),
                 ha="right",
-                fontsize=8,
+                fontsize=7,
             )
     ax.axvline(0.0, color="0.5", lw=0.8)
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=7, loc="lower left")
     ax.set_xlabel("real part (rad/s)")
     ax.set_ylabel("imaginary part (rad/s)")
+    as_run = "stable" if result.stable else "UNSTABLE"
+    limit = "" if result.p_gain_limit is None else f", limit {result.p_gain_limit:.4g}"
     ax.set_title(
-        f"Poles at G_p = {result.p_gain:.4g}, P only ({'stable' if result.stable else 'unstable'})"
+        f"Poles at G_p = {result.p_gain:.4g}, P-only model: "
+        f"{'stable' if result.stable_p_only else 'unstable'}\nloop as run: {as_run}{limit}",
+        fontsize=9,
     )
-    ax.grid(True, lw=0.3)
-    return save_figure(fig, path, overwrite)
+    finish(axes, legend=None)
+    return fig
+
+
+__all__ = ["gain_figure"]

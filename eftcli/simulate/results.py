@@ -5,7 +5,9 @@ against the expected one (the structure alone under the exact effective force, S
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,6 +18,7 @@ from ..limits import (
     MAX_SPOOL_OPENING,
     MAX_STARTUP_GROWTH,
 )
+from ..results import Result, detail, quantity
 from .core import SimulationResult
 
 #: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
@@ -61,120 +64,104 @@ def smoothed_ratio(
 
 
 @dataclass(frozen=True)
-class ExpectedComparison:
-    """Simulated structural response against the expected one.
+class ExpectedComparison(Result):
+    """Simulated structural response against the expected one (Section 6.1.2)."""
 
-    Attributes
-    ----------
-    peak_displacement_expected, peak_displacement_simulated : float
-        in.
-    peak_velocity_expected, peak_velocity_simulated : float
-        in/s.
-    rms_displacement_error : float
-        RMS of (simulated - expected) displacement, in.
-    """
-
-    peak_displacement_expected: float
-    peak_displacement_simulated: float
-    peak_velocity_expected: float
-    peak_velocity_simulated: float
-    rms_displacement_error: float
-
-    def to_dict(self) -> dict[str, float]:
-        """JSON-ready values (in, in/s)."""
-        return dict(self.__dict__)
+    peak_displacement_expected: float = quantity("in", "Section 6.1.2", "peak |x| expected")
+    peak_displacement_simulated: float = quantity("in", "", "peak |x| simulated")
+    peak_velocity_expected: float = quantity("in/s", "Section 6.1.2", "peak |x'| expected")
+    peak_velocity_simulated: float = quantity("in/s", "", "peak |x'| simulated")
+    rms_displacement_error: float = quantity("in", "", "RMS of simulated - expected x")
 
 
 @dataclass(frozen=True)
-class SimulationSummary:
-    """The summary of ``eft simulate``.
+class SimulationSummary(Result):
+    """The summary of ``eft simulate`` (and the rehearsal step of the campaign file).
 
-    Attributes
-    ----------
-    rms_tracking_error : float
-        RMS of force - command, kip.
-    peak_tracking_error : float
-        Peak |force - command|, kip.
-    peak_command, peak_force : float
-        kip.
-    natural_frequency : float
-        f_n of the structure, Hz (initial stiffness).
-    fourier_ratio_fn : float
-        Force/command Fourier amplitude ratio summed over f_n +- 10%, -.
-    fourier_ratio_low : float
-        The same over 0.2-0.6 Hz (the low-frequency tracking of Eq. 5.4), -.
-    min_ratio, min_ratio_frequency : float
-        Smallest 0.1-Hz-bin ratio over 0.3-10 Hz (where the command has content), - and Hz.
-    peak_spool : float
-        Peak |x_v|, fraction.
-    saturated : int
-        DSP samples beyond the flow table.
-    command_start, command_end : float
-        The command's first and last samples, kip: anything beyond
-        :data:`eftcli.limits.MAX_END_FORCE` is a step (at the start the actuator must follow it at once;
-        at the end it is left when the signal generator returns to 0 V).
-    step_warning : str
-        Describes such a step (empty when the command starts and ends at zero).
-    expected : ExpectedComparison or None
-        Present when the expected response was computed.
-    expected_note : str
-        Why the expected response is absent (empty when present).
-    startup : float
-        DSP start-up rehearsed before the command (no compensation, Appendix 6), s.
-    startup_growth : float
-        Peak |force| in the start-up's last second over the initial disturbance
-        (:func:`startup_growth`), -: above 1 the uncompensated loop is unstable (0 without
-        a start-up).
+    ``command_start``/``command_end`` beyond :data:`eftcli.limits.MAX_END_FORCE` are a step
+    (at the start the actuator must follow it at once; at the end it is left when the signal
+    generator returns to 0 V), described by ``step_warning``.  ``expected`` is ``None`` when
+    the expected response was not computed (``expected_note`` says why); its values are
+    written beside the others (``peak_displacement_expected``...).  ``startup_growth`` above
+    1: the uncompensated loop is unstable during the DSP start-up (0 without a start-up).
+    ``run`` (in memory only) holds the simulated channels of a rehearsal read back from the
+    campaign file (its table), for the figure.
     """
 
-    rms_tracking_error: float
-    peak_tracking_error: float
-    peak_command: float
-    peak_force: float
-    natural_frequency: float
-    fourier_ratio_fn: float
-    fourier_ratio_low: float
-    min_ratio: float
-    min_ratio_frequency: float
-    peak_spool: float
-    saturated: int
-    command_start: float
-    command_end: float
-    step_warning: str
-    expected: ExpectedComparison | None
-    expected_note: str
-    startup: float = 0.0
-    startup_growth: float = 0.0
+    rms_tracking_error: float = quantity("kip", "Section 6.3", "RMS of force - command")
+    peak_tracking_error: float = quantity("kip", "Section 6.3", "peak |force - command|")
+    peak_command: float = quantity("kip", "", "peak |command|")
+    peak_force: float = quantity("kip", "", "peak |force|")
+    natural_frequency: float = quantity("Hz", "Eq. 3.38", "f_n of the structure (initial k)")
+    fourier_ratio_fn: float = quantity(
+        "-", "Figs. 5.13, 5.17", "force/command Fourier amplitude ratio over f_n +- 10%"
+    )
+    fourier_ratio_low: float = quantity(
+        "-", "Eq. 5.4", "the same over 0.2-0.6 Hz (low-frequency tracking)"
+    )
+    min_ratio: float = quantity(
+        "-", "Fig. 5.17", "smallest 0.1-Hz-bin ratio over 0.3-10 Hz where the command has content"
+    )
+    min_ratio_frequency: float = quantity("Hz", "", "where min_ratio is")
+    peak_spool: float = quantity("fraction", "Appendix 3", "peak |x_v|")
+    saturated: int = quantity("samples", "Section 6.4", "DSP samples beyond the flow table")
+    command_start: float = quantity("kip", "", "the command's first sample")
+    command_end: float = quantity("kip", "", "the command's last sample")
+    step_warning: str = quantity("", "", "a step at the ends or a jump inside (empty: none)")
+    expected: ExpectedComparison | None = quantity("", "Section 6.1.2", "against the expected")
+    expected_note: str = quantity("", "", "why the expected response is absent")
+    startup: float = quantity(
+        "s", "Appendix 6", "DSP start-up before the command (no compensation)", default=0.0
+    )
+    startup_growth: float = quantity(
+        "-",
+        "Appendix 6",
+        "peak |force| in the start-up's last second over the initial disturbance",
+        default=0.0,
+    )
+    run: Any = detail("the simulated channels (eftcli.data.Run), from the campaign file's table")
 
     def to_dict(self) -> dict:
-        """JSON-ready summary (units in :data:`SUMMARY_UNITS`)."""
-        d = {k: v for k, v in self.__dict__.items() if k != "expected"}
+        """JSON-ready summary (units in :data:`SUMMARY_UNITS`): the values of ``expected``
+        beside the others."""
+        d = super().to_dict()
+        d.pop("expected")
         if self.expected is not None:
             d.update(self.expected.to_dict())
         return d
 
+    @classmethod
+    def from_dict(cls, data: Any, tables: Any = None) -> SimulationSummary:
+        """The summary from :meth:`to_dict` (or a rehearsal step of the campaign file, whose
+        one table holds the channels: ``run``)."""
+        names = [f.name for f in dataclasses.fields(ExpectedComparison)]
+        values = dict(data)
+        if all(values.get(n) is not None for n in names):
+            values["expected"] = {n: values[n] for n in names}
+        return super().from_dict(values, tables)
 
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        from ..data import Provenance, Run
+
+        # The rehearsal step records one table: the channels of the simulated run.
+        found = [t for t in tables.values() if "time" in t and "force" in t and "command" in t]
+        if len(found) != 1:
+            return {}
+        t = found[0]
+        time = np.asarray(t["time"], dtype=float)
+        if time.size < 2:
+            return {}
+        channels = {k: np.asarray(v, dtype=float) for k, v in t.items() if k != "time"}
+        run = Run(
+            channels, float(time[1] - time[0]), {}, Provenance("campaign file"), float(time[0])
+        )
+        return {"run": run}
+
+
+#: Units of the summary's values as written (those of ``expected`` beside the others).
 SUMMARY_UNITS = {
-    "rms_tracking_error": "kip",
-    "peak_tracking_error": "kip",
-    "peak_command": "kip",
-    "peak_force": "kip",
-    "natural_frequency": "Hz",
-    "fourier_ratio_fn": "-",
-    "fourier_ratio_low": "-",
-    "min_ratio": "-",
-    "min_ratio_frequency": "Hz",
-    "peak_spool": "fraction",
-    "saturated": "samples",
-    "command_start": "kip",
-    "command_end": "kip",
-    "peak_displacement_expected": "in",
-    "peak_displacement_simulated": "in",
-    "peak_velocity_expected": "in/s",
-    "peak_velocity_simulated": "in/s",
-    "rms_displacement_error": "in",
-    "startup": "s",
-    "startup_growth": "-",
+    k: u for k, u in {**SimulationSummary.units(), **ExpectedComparison.units()}.items() if u
 }
 
 
