@@ -320,3 +320,22 @@ def test_peak_shortfall_of_a_record_off_the_output_grid():
     assert res.peak_shortfall == pytest.approx(0.2, abs=1e-9)
     on_grid = make_command(_record(vals, dt=0.01), mass=0.04, scale=1.0, taper=0.0)
     assert on_grid.peak_shortfall == 0.0
+
+
+def test_a_command_file_in_the_campaign_reads_back_with_its_samples(tmp_path: Path) -> None:
+    """eft store add of a command file (the commands/ step of a pipeline) as a CommandFile."""
+    from eftcli.force_commands import CommandFile, write_command
+    from eftcli.store import read_version
+    from eftcli.store_import import import_files
+
+    sweep = make_sweep(1.5, 5.0, 4.0, 0.002).trace
+    path = tmp_path / "sweep.txt"
+    write_command(path, sweep, "a sweep")
+    import_files(tmp_path / "c.h5", "commands/sweep", [path])
+    back = CommandFile.from_version(read_version(tmp_path / "c.h5", "commands/sweep"))
+    peak, t_peak = sweep.peak()
+    assert (back.npts, back.dt, back.peak_time) == (sweep.npts, 0.002, t_peak)
+    assert back.peak_force == pytest.approx(peak, abs=1e-9)  # the file's 10 digits
+    assert back.rms_force == pytest.approx(sweep.rms()) and back.command_note.startswith("a sweep")
+    assert np.allclose(back.trace.samples, sweep.samples, atol=1e-9)
+    assert back.trace.times()[-1] == pytest.approx(sweep.duration)

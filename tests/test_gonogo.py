@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from eftcli.cli.main import app
 from eftcli.config import load_system
 from eftcli.data import Trace
-from eftcli.design.gonogo import Uncertainty, go_no_go
+from eftcli.design.gonogo import GoNoGo, Uncertainty, go_no_go
 from eftcli.flowtable import FlowCurve, read_flow_table
 from eftcli.force_commands import make_command, make_sweep, write_command
 from eftcli.records import read_record
@@ -265,6 +265,16 @@ def test_cli_robust_marginal_exits_1_unless_accepted(tmp_path):
     assert p["passed"] and {"worst_value", "worst_corner"} <= set(p)
     v = current_versions(store)["check/sweep"]
     assert v.status == "failed" and v.result["verdict"] == "marginal" and v.result["reasons"]
+    # read back by attribute, from check.json and from the campaign file alike
+    for back in (GoNoGo.from_dict(d), GoNoGo.from_version(v)):
+        assert back.verdict == "marginal" and list(back.reasons) == d["reasons"]
+        assert len(back.corners) == 4 and back.corners_failed == d["robust"]["corners_failed"]
+        assert back.first_to_break == d["robust"]["first_to_break"]
+        row = back.robust_row(p["name"])
+        assert (row.worst_value, row.worst_corner) == (p["worst_value"], p["worst_corner"])
+        assert [i.passed for i in back.items] == [c["passed"] for c in d["checks"]]
+        assert back.stability.limit == d["stability"]["limit"]
+        assert back.to_dict() == d  # check.json's keys and values, unchanged
     ok = invoke("check", cmd, "--config", sys, "--robust", "--accept-marginal")
     assert ok.exit_code == 0 and "verdict: marginal" in ok.output
 

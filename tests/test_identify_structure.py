@@ -120,6 +120,13 @@ def test_damping_and_friction_from_exact_free_vibration_with_noise(free_run, res
         "confidence_95",
     ):
         assert key in d
+    # the campaign file keeps the fitted record: read back, the figure has it
+    rec = r.to_record()
+    assert set(rec.tables["free_vibration"]) == {"time", "measured", "fitted"}
+    back = type(r).from_dict(rec.result, rec.tables)
+    assert np.array_equal(back.fitted, r.fitted) and np.array_equal(back.time, r.time)
+    assert back.residual_to_noise == pytest.approx(r.residual_to_noise)
+    assert rec.units["free_vibration.measured"] == r.response_unit
 
 
 def test_fit_mass_from_a_wrong_start(free_run):
@@ -184,6 +191,18 @@ def test_linear_stiffness_with_noise():
     assert r.stiffness_2 is None and r.precompression is None
     assert 0.99 < r.r_squared <= 1.0
     assert r.to_dict()["model"] == "linear"
+
+
+def test_stiffness_result_keeps_its_points_in_the_campaign_file():
+    from eftcli.identify.structure import StiffnessResult
+
+    x = np.linspace(-2.0, 2.0, 21)
+    r = identify_stiffness(x, 3.9 * x, bilinear=False)
+    rec = r.to_record()
+    back = StiffnessResult.from_dict(rec.result, rec.tables)
+    assert np.array_equal(back.displacement, x) and np.array_equal(back.force, 3.9 * x)
+    assert back.stiffness == pytest.approx(3.9) and back.model == "linear"
+    assert rec.units["static_load.force"] == "kip"
 
 
 def test_bilinear_stiffness_of_the_cart():

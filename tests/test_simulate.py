@@ -417,6 +417,16 @@ def test_cli_simulate_store_records_the_rehearsal(tmp_path, command_file):
     assert v.tables["channels"]["force"].size == v.tables["channels"]["time"].size > 100
     table = read_table(store, "rehearse/sweep/channels")
     assert table.units["force"] == "kip" and table.units["time"] == "s"
+    # read back by attribute, with the channels for the report's figure
+    from eftcli.simulate.results import SimulationSummary
+
+    back = SimulationSummary.from_version(v)
+    assert back.peak_spool == v.result["peak_spool"]
+    assert back.expected.peak_displacement_expected == v.result["peak_displacement_expected"]
+    assert back.to_dict() == {k: v.result[k] for k in back.to_dict()}
+    time = v.tables["channels"]["time"]
+    assert back.run.dt == pytest.approx(time[1] - time[0]) and back.run.npts == time.size
+    assert np.array_equal(back.run.channels["force"], v.tables["channels"]["force"])
     # a store in a missing directory: refused before anything is written
     out = tmp_path / "b.h5"
     res = runner.invoke(app, [*args, "--out", str(out), "--store", str(tmp_path / "no" / "c.h5")])

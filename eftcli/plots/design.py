@@ -26,7 +26,7 @@ def gain_figure(design):
     """
     result, curve = design.result, design.curve
     ncols = 2 if curve is not None else 1
-    fig, axes = new_figure(1, ncols, width=5.0 * ncols, row_height=3.9)
+    fig, axes = new_figure(1, ncols, width=5.0 * ncols, row_height=4.1, top=0.6)
     axes = axes[0]
     if curve is not None:
         ax = axes[0]

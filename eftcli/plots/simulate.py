@@ -120,19 +120,23 @@ def rehearsal_figure(
     )
     if natural_frequency:
         for ax in (ax_f, ax_r):
-            ax.axvline(natural_frequency, color="C3", ls=":", lw=1.0)
-        ax_r.text(natural_frequency, ax_r.get_ylim()[1], f" f_n {natural_frequency:.3g} Hz",
-                  color="C3", fontsize=7, va="top")  # fmt: skip
+            ax.axvline(
+                natural_frequency,
+                color="C3",
+                ls=":",
+                lw=1.0,
+                label=f"f_n {natural_frequency:.3g} Hz",
+            )
     limit = 100.0 * MAX_SPOOL_OPENING.value
     for sign in (-1.0, 1.0):
         ax_s.axhline(sign * limit, color="r", ls=":", lw=0.8)
+    peaks = [100.0 * float(np.max(np.abs(run.channels["spool"]))) for _, run, _ in runs]
+    top = max(1.15 * limit, 1.1 * max(peaks))
+    ax_s.set(xlabel="time (s)", ylabel="spool opening (%)", ylim=(-top, top))
     ax_s.axvspan(lo, hi, color="C0", alpha=0.08, lw=0)
     if startup0 > 0:
         ax_s.axvspan(-startup0, 0.0, color="0.5", alpha=0.12, lw=0)
-        ax_s.text(
-            -startup0, ax_s.get_ylim()[1], " DSP start-up (no compensation)", fontsize=7, va="top"
-        )
-    ax_s.set(xlabel="time (s)", ylabel="spool opening (%)")
+        ax_s.text(-startup0, top, " DSP start-up (no compensation)", fontsize=7, va="top")
     if has_x:
         ax_x = axes[4, 0]
         if expected is not None:
