@@ -345,13 +345,38 @@ def _provenance_html(v: Version, base: Path | None) -> str:
     )
 
 
+def _recorded_png(v: Version, base: Path | None) -> bytes | None:
+    """The PNG the step's command wrote (``--plot``), when the version records exactly one
+    and the file still has the recorded SHA-256 (else ``None``: the report draws it)."""
+    import hashlib
+
+    pngs = [o for o in v.outputs if o.path.lower().endswith(".png")]
+    if len(pngs) != 1:
+        return None
+    p = v.resolve(pngs[0].path, base)
+    try:
+        data = p.read_bytes()
+    except OSError:
+        return None
+    return data if hashlib.sha256(data).hexdigest() == pngs[0].sha256 else None
+
+
 def _figures(
-    sec: Section, result: Any, step: str, camp: Campaign
+    sec: Section, result: Any, step: str, camp: Campaign, redraw: bool
 ) -> tuple[str, int, list[Finding]]:
-    """The section's figures as embedded PNGs; a figure that fails is an error shown."""
+    """The section's figures as embedded PNGs; a figure that fails is an error shown.
+
+    The one figure of a step whose command wrote it (``--plot``, recorded with its SHA-256)
+    is that file, unchanged: the same function drew it from the same result.  Otherwise
+    (or with ``redraw``) it is drawn from the result read back from the campaign file.
+    """
     from .plots import png_bytes
 
     html, n, found = "", 0, []
+    if len(sec.figures) == 1 and not redraw:
+        png = _recorded_png(camp.versions[step], camp.base)
+        if png is not None:
+            return H.image(png, sec.figures[0].caption), 1, []
     for spec in sec.figures:
         try:
             fig = spec.draw(result, step, camp)
@@ -394,7 +419,12 @@ def _badge(v: Version, step: str, camp: Campaign, found: list[Finding]) -> tuple
 
 
 def _section(
-    sec: Section | None, step: str, title: str, camp: Campaign, found: list[Finding]
+    sec: Section | None,
+    step: str,
+    title: str,
+    camp: Campaign,
+    found: list[Finding],
+    redraw: bool = False,
 ) -> tuple[str, SectionSummary]:
     sid = _slug(step)
     v = camp.versions.get(step)
@@ -422,7 +452,7 @@ def _section(
         if sec.assess is not None:
             found.extend(sec.assess(result, step, camp))
         body += (sec.body or result_html)(result, step, camp)
-        figures, n_fig, bad = _figures(sec, result, step, camp)
+        figures, n_fig, bad = _figures(sec, result, step, camp, redraw)
         found.extend(bad)
     elif result is not None:
         body += result_html(result, step, camp)
@@ -449,6 +479,7 @@ def build_report(
     base: str | os.PathLike[str] | None = None,
     title: str | None = None,
     log: Any = None,
+    redraw: bool = False,
 ) -> Report:
     """Build the HTML report of a campaign file.
 
@@ -464,6 +495,9 @@ def build_report(
     log : eftcli.testlog.TestLog, optional
         The test-log header (the ``[campaign]`` table, :func:`eftcli.testlog.read_test_log`);
         blanks without it.
+    redraw : bool
+        Draw every figure from the campaign file, also where the step's command wrote it
+        (``--plot``) and the file is unchanged (by default that file is embedded).
 
     Returns
     -------
@@ -492,12 +526,12 @@ def build_report(
                 if sec.many and step in versions
                 else sec.title
             )
-            html, summ = _section(sec, step, label, camp, found)
+            html, summ = _section(sec, step, label, camp, found, redraw)
             parts.append(html)
             summaries.append(summ)
             shown.add(step)
     for step in sorted(set(versions) - shown):  # steps no section declares
-        html, summ = _section(section_of(step), step, step, camp, found)
+        html, summ = _section(section_of(step), step, step, camp, found, redraw)
         parts.append(html)
         summaries.append(summ)
     not_run = [s.step for s in summaries if s.status == "not run"]

@@ -302,9 +302,45 @@ def test_figures_are_the_commands_figures_and_every_one_is_drawn(lab, nogo) -> N
         assert sections[step][1].count("<img ") == 1, step
     assert "rehearse/big" not in sections  # not run: downstream of the failed check
     assert nogo.count("<img ") == 10 and "figure not drawn" not in nogo
+    # the figure of each step is the very file its command drew (--plot), unchanged
+    import base64
+
+    for step, png in (("identify/valve", "valve.png"), ("rehearse/sweep", "rehearse/sweep.png")):
+        src = re.search(r'src="data:image/png;base64,([^"]+)"', sections[step][1]).group(1)
+        assert base64.b64decode(src) == (lab.build / png).read_bytes(), step
     # the table eft report prints says the same
     for step in ("identify/valve", "rehearse/sweep"):
         assert re.search(rf"{re.escape(step)}\s*.\s*ok\s*.\s*1", lab.printed), step
+
+
+def test_a_figure_whose_file_changed_is_drawn_from_the_campaign_file(lab, tmp_path: Path) -> None:
+    """The report draws the figure with the command's function from the result read back:
+    where the --plot file changed or is gone, its drawing is the command's, pixel for pixel
+    but for the rounding of the recorded values."""
+    import base64
+    import io
+
+    import matplotlib.image as mpimg
+
+    build = tmp_path / "build" / "cart"
+    shutil.copytree(lab.build, build)
+    (build / "valve.png").write_bytes(b"not the figure")  # changed since it was recorded
+    (build / "gain.png").unlink()  # gone
+    rep = build_report(build / "campaign.h5", base=tmp_path)  # the copy's recorded paths
+    sections = _sections(rep.html)
+
+    def image(step: str) -> bytes:
+        return base64.b64decode(re.search(r'base64,([^"]+)"', sections[step][1]).group(1))
+
+    assert image("identify/flow") == (lab.build / "flow.png").read_bytes()  # unchanged: the file
+    for step, name in (("identify/valve", "valve.png"), ("design/gain", "gain.png")):
+        drawn = mpimg.imread(io.BytesIO(image(step)))
+        written = mpimg.imread(lab.build / name)  # what the command drew
+        assert drawn.shape == written.shape, step
+        assert np.abs(drawn - written).mean() < 0.002, step
+    assert not any(
+        f.level == "error" and f.step.startswith(("identify", "design")) for f in rep.findings
+    )
 
 
 def test_a_figure_that_fails_is_an_error_shown(lab, tmp_path: Path) -> None:

@@ -124,7 +124,7 @@ def record_step(
     inputs: Iterable[Path | str | None] = (),
     tables: dict[str, Any] | None = None,
     *,
-    outputs: Iterable[Path | str] = (),
+    outputs: Iterable[Path | str | None] = (),
     status: str = "ok",
 ) -> None:
     """Record a result in the campaign file given by ``--store`` (nothing when it is ``None``).
@@ -151,7 +151,7 @@ def record_step(
         inputs=[str(p) for p in inputs if p is not None],
         command_line=command_line(),
         tables=tables,
-        outputs=[str(p) for p in outputs],
+        outputs=[str(p) for p in outputs if p is not None],
         status=status,
     )
     note(f"recorded in {store}:{where}")

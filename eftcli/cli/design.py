@@ -138,7 +138,7 @@ def gain(
 
         save_figure(gain_figure(design), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "design/gain", design, inputs=[config])
+    record_step(store, "design/gain", design, inputs=[config], outputs=[out, plot])
 
 
 def flow_test(

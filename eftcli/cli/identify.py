@@ -170,7 +170,7 @@ def valve(
 
         save_figure(valve_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/valve", r, inputs=[file, config])
+    record_step(store, "identify/valve", r, inputs=[file, config], outputs=[out, plot])
 
 
 def flow(
@@ -341,7 +341,7 @@ def flow(
 
         save_figure(flow_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/flow", r, inputs=[*runs, config])
+    record_step(store, "identify/flow", r, inputs=[*runs, config], outputs=[out, json_out, plot])
 
 
 def stiffness(
@@ -396,7 +396,7 @@ def stiffness(
 
         save_figure(stiffness_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/stiffness", r, inputs=[file])
+    record_step(store, "identify/stiffness", r, inputs=[file], outputs=[out, plot])
 
 
 def damping(
@@ -560,7 +560,9 @@ def damping(
 
         save_figure(damping_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/damping", r, inputs=[file, config, stiffness_from])
+    record_step(
+        store, "identify/damping", r, inputs=[file, config, stiffness_from], outputs=[out, plot]
+    )
 
 
 def register(app: typer.Typer) -> None:

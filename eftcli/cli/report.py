@@ -28,6 +28,12 @@ def report(
         help="TOML file whose [campaign] table heads the test log (a pipeline file); "
         "blanks to fill in by hand without it.",
     ),
+    redraw: bool = typer.Option(
+        False,
+        "--redraw",
+        help="Draw every figure from the campaign file, also where the step's --plot file is "
+        "unchanged since it was recorded (by default that file is embedded).",
+    ),
     force: bool = FORCE,
 ) -> None:
     """Write the campaign report: the go/no-go of each command first, the test log, the
@@ -38,7 +44,7 @@ def report(
 
     check_output(out, force)
     test_log = None if log is None else read_test_log(log)
-    rep = build_report(store, base=base, title=title, log=test_log)
+    rep = build_report(store, base=base, title=title, log=test_log, redraw=redraw)
     write_text(out, rep.html, overwrite=force)
     for v in rep.verdicts:
         note(f"{v.command}: {v.word}" + "".join(f"\n  {r}" for r in v.reasons[:2]))

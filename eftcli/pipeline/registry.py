@@ -366,7 +366,7 @@ _COMMAND_STEP = {
     "target": "commands",
     "options": "commands.{item}",
     "each": "commands",
-    "record": Import((Out("commands/{item}.txt"),)),
+    "record": Import((Out("commands/{item}.txt"), Out("commands/{item}.png"))),
     "result": CommandFile,
 }
 register(
@@ -487,7 +487,11 @@ register(
         options="rehearse",
         each="commands",
         after=("check/{item}",),
-        record=Import((Out("rehearse/{item}.h5"),), max_rows=20000, units=_rehearsal_units),
+        record=Import(
+            (Out("rehearse/{item}.h5"), Out("rehearse/{item}.png")),
+            max_rows=20000,
+            units=_rehearsal_units,
+        ),
         result=SimulationSummary,
     )
 )

@@ -32,7 +32,7 @@ MARGINS = {"left": 0.85, "right": 0.25, "bottom": 0.5, "top": 0.35, "hspace": 0.
 #: Points kept by :func:`envelope` by default: about two per pixel of a figure 8 in wide at 110 dpi.
 ENVELOPE_POINTS = 2000
 #: Resolution of the PNG files the commands write (``--plot``) and of the report's images.
-FILE_DPI, REPORT_DPI = 110, 80
+DPI = 110
 
 
 def new_figure(
@@ -43,6 +43,7 @@ def new_figure(
     row_height: float = 2.6,
     height_ratios: list[float] | None = None,
     title: bool = False,
+    sharex: bool = False,
     **margins: float,
 ):
     """A figure and its grid of axes (as ``pyplot.subplots`` does, without pyplot).
@@ -62,6 +63,9 @@ def new_figure(
         Relative heights of the rows.
     title : bool
         Leave room at the top for a figure title (``fig.suptitle``).
+    sharex : bool
+        The rows share their x axis; only the bottom row is labelled (and the rows are
+        closer together).
     **margins : float
         ``left``, ``right``, ``bottom``, ``top``, ``hspace``, ``wspace`` in inches.
 
@@ -72,7 +76,7 @@ def new_figure(
     """
     from matplotlib.figure import Figure
 
-    m = {**MARGINS, **margins}
+    m = {**MARGINS, **({"hspace": 0.3} if sharex else {}), **margins}
     if title:
         m["top"] += 0.3
     height = row_height * nrows
@@ -88,7 +92,7 @@ def new_figure(
         wspace=m["wspace"] / ax_w,
     )
     gridspec = {"height_ratios": height_ratios} if height_ratios else None
-    axes = fig.subplots(nrows, ncols, squeeze=False, gridspec_kw=gridspec)
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=sharex, gridspec_kw=gridspec)
     return fig, axes
 
 
@@ -118,6 +122,13 @@ def envelope(x: np.ndarray, y: np.ndarray, points: int = ENVELOPE_POINTS):
     return x[idx], y[idx]
 
 
+def axes_title(ax: Any, text: str, **kwargs: Any) -> None:
+    """An axes title at a fixed place above the axes (9 pt): matplotlib would otherwise
+    measure every axes' tick labels at each draw to keep titles clear of them."""
+    kwargs.setdefault("fontsize", 9)
+    ax.set_title(text, y=1.0, pad=4.0, **kwargs)
+
+
 def finish(axes: Any, legend: str | None = "upper right") -> None:
     """Grid lines on every axes, a legend (at ``legend``) where lines are labelled, and
     logarithmic axes ticked at 1, 2 and 5 per decade with plain numbers (no minor ticks:
@@ -136,7 +147,7 @@ def finish(axes: Any, legend: str | None = "upper right") -> None:
             ax.legend(loc=legend, fontsize=7)
 
 
-def png_bytes(fig: Any, dpi: int = REPORT_DPI) -> bytes:
+def png_bytes(fig: Any, dpi: int = DPI) -> bytes:
     """The figure as PNG bytes (for the report, which embeds them)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
@@ -144,7 +155,7 @@ def png_bytes(fig: Any, dpi: int = REPORT_DPI) -> bytes:
 
 
 def save_figure(
-    fig: Any, path: str | os.PathLike[str], overwrite: bool = False, dpi: int = FILE_DPI
+    fig: Any, path: str | os.PathLike[str], overwrite: bool = False, dpi: int = DPI
 ) -> Path:
     """Save ``fig`` atomically as PNG to ``path`` (never half-written)."""
     from ..fileio import atomic_path
@@ -155,10 +166,10 @@ def save_figure(
 
 
 __all__ = [
+    "DPI",
     "ENVELOPE_POINTS",
-    "FILE_DPI",
     "MARGINS",
-    "REPORT_DPI",
+    "axes_title",
     "envelope",
     "finish",
     "new_figure",

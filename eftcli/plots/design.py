@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import finish, new_figure
+from . import axes_title, finish, new_figure
 
 
 def gain_figure(design):
@@ -40,7 +40,7 @@ def gain_figure(design):
         ax.axhline(result.p_gain, color="C3", ls=":", lw=1.0, label=f"G_p = {result.p_gain:.4g}")
         ax.set_xlabel("proportional leakage C_l (in^3/s/ksi)")
         ax.set_ylabel("maximum controller P gain G_p (-)")
-        ax.set_title("Maximum P gain against leakage (Fig. 7.2)", fontsize=9)
+        axes_title(ax, "Maximum P gain against leakage (Fig. 7.2)", fontsize=9)
         ax.legend(fontsize=7, loc="upper left")
     ax = axes[-1]
     poles = result.pole_list()
@@ -66,7 +66,8 @@ def gain_figure(design):
     ax.set_ylabel("imaginary part (rad/s)")
     as_run = "stable" if result.stable else "UNSTABLE"
     limit = "" if result.p_gain_limit is None else f", limit {result.p_gain_limit:.4g}"
-    ax.set_title(
+    axes_title(
+        ax,
         f"Poles at G_p = {result.p_gain:.4g}, P-only model: "
         f"{'stable' if result.stable_p_only else 'unstable'}\nloop as run: {as_run}{limit}",
         fontsize=9,

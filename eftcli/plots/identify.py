@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import EftError
-from . import envelope, finish, new_figure
+from . import axes_title, envelope, finish, new_figure
 
 
 def valve_figure(result: Any):
@@ -36,7 +36,9 @@ def valve_figure(result: Any):
     if not ok.any():
         ok = f > 0
     f_top = 1.15 * float(f[ok].max())
-    fig, axes = new_figure(3, 1, row_height=2.1, height_ratios=[1.4, 1.0, 0.8], title=True)
+    fig, axes = new_figure(
+        3, 1, row_height=1.9, height_ratios=[1.4, 1.0, 0.8], title=True, sharex=True
+    )
     ax_m, ax_p, ax_c = axes[:, 0]
     fo = f[ok]
     fit = result.model(fo)
@@ -86,7 +88,7 @@ def flow_figure(result: Any):
     samples are drawn when the result holds them (the command; the campaign file keeps the
     runs' values at the control points, not their samples).
     """
-    fig, axes = new_figure(2, 1, row_height=2.9, height_ratios=[2.0, 1.0])
+    fig, axes = new_figure(2, 1, row_height=2.9, height_ratios=[2.0, 1.0], sharex=True)
     ax, ax_d = axes[:, 0]
     spool = np.asarray(result.spool, dtype=float)
     flow = np.asarray(result.flow, dtype=float)
@@ -114,7 +116,8 @@ def flow_figure(result: Any):
     ax.set_ylim(1.15 * float(np.min(flow)), 1.15 * float(np.max(flow)))
     ax.set_xlim(-1.05, 1.05)
     ax.set_ylabel("no-load flow (in^3/s)")
-    ax.set_title(
+    axes_title(
+        ax,
         f"Servovalve flow curve (Fig. 4.8, Table A3.1): {result.covered_points} points measured, "
         f"{result.extrapolated_points} extrapolated",
         fontsize=9,
@@ -159,7 +162,9 @@ def stiffness_figure(result: Any):
     ax.plot(xs, result.predict(xs), "-", color="C3", label=label)
     ax.set_xlabel("displacement (in)")
     ax.set_ylabel("force (kip)")
-    ax.set_title(f"Static loading test (Fig. 4.10), R^2 = {result.r_squared:.5f}{note}", fontsize=9)
+    axes_title(
+        ax, f"Static loading test (Fig. 4.10), R^2 = {result.r_squared:.5f}{note}", fontsize=9
+    )
     finish(axes, legend="upper left")
     return fig
 
@@ -178,7 +183,7 @@ def damping_figure(result: Any):
     """
     if result.time is None or result.measured is None or result.fitted is None:
         raise EftError("the damping result holds no measured and fitted records to draw")
-    fig, axes = new_figure(2, 1, row_height=2.6, height_ratios=[2.0, 1.0])
+    fig, axes = new_figure(2, 1, row_height=2.6, height_ratios=[2.0, 1.0], hspace=0.45, sharex=True)
     ax, ax_r = axes[:, 0]
     unit = result.response_unit
     t = result.time
@@ -194,14 +199,15 @@ def damping_figure(result: Any):
         ),
     )
     ax.set_ylabel(f"{result.response} ({unit})")
-    ax.set_title(
-        f"Free vibration, measured and fitted (Fig. 4.11; {result.spring} spring)", fontsize=9
+    axes_title(
+        ax, f"Free vibration, measured and fitted (Fig. 4.11; {result.spring} spring)", fontsize=9
     )
     ax_r.plot(*envelope(t, result.measured - result.fitted), "-", color="C0", lw=0.6)
     for sign in (-1.0, 1.0):
         ax_r.axhline(sign * 2.0 * result.noise_rms, color="0.6", lw=0.8, ls="--")
     ratio = result.residual_to_noise
-    ax_r.set_title(
+    axes_title(
+        ax_r,
         f"residual: RMS {result.rms_error:.3g} {unit}"
         + ("" if ratio is None else f" = {ratio:.1f} x the record noise (dashed: +-2 sigma)"),
         fontsize=8,

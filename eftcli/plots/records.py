@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..data import Trace
-from . import envelope, finish, new_figure
+from . import axes_title, envelope, finish, new_figure
 
 
 def command_figure(trace: Trace, title: str = "", natural_frequency: float | None = None):
@@ -28,7 +28,8 @@ def command_figure(trace: Trace, title: str = "", natural_frequency: float | Non
     ax1.set_xlabel("time (s)")
     ax1.set_ylabel(f"{trace.name or 'force'} ({trace.units})")
     peak, t_peak = trace.peak()
-    ax1.set_title(
+    axes_title(
+        ax1,
         f"{title or Path(trace.provenance.source).name}: peak {peak:.4g} {trace.units} at "
         f"{t_peak:.3g} s",
         fontsize=9,

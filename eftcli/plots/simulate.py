@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..limits import MAX_SPOOL_OPENING
-from . import envelope, finish, new_figure
+from . import axes_title, envelope, finish, new_figure
 
 #: Length of the time window shown in full detail, s (Fig. 5.16 shows 4 s).
 ZOOM_WINDOW = 4.0
@@ -107,13 +107,17 @@ def rehearsal_figure(
                 label=f"simulated ({label})",
             )
     ax_z.set(xlabel="time (s)", ylabel="force (kip)", xlim=(lo, hi))
-    ax_z.set_title(
-        f"force against command, {hi - lo:.3g} s around the largest spool demand", fontsize=8
+    axes_title(
+        ax_z, f"force against command, {hi - lo:.3g} s around the largest spool demand", fontsize=8
     )
-    ax_f.set(xlabel="frequency (Hz)", ylabel="Fourier amplitude (kip*s)", xlim=(0, f_hi))
+    # the spectra share their frequency axis, labelled below the ratio
+    ax_r.sharex(ax_f)
+    ax_f.tick_params(labelbottom=False)
+    ax_f.set(ylabel="Fourier amplitude (kip*s)", xlim=(0, f_hi))
     ax_r.axhline(1.0, color="0.4", lw=0.8)
     ax_r.set(xlabel="frequency (Hz)", ylabel="force / command (-)", xlim=(0, f_hi))
-    ax_r.set_title(
+    axes_title(
+        ax_r,
         f"Fourier amplitude ratio over {RATIO_BIN:g} Hz bins where the command has content "
         "(Fig. 5.17)",
         fontsize=8,
@@ -147,6 +151,9 @@ def rehearsal_figure(
             for sign in (-1.0, 1.0):
                 ax_x.axhline(sign * expected_peak, color="k", ls="--", lw=0.7,
                              label="expected peak" if sign > 0 else None)  # fmt: skip
+        ax_x.sharex(ax_s)  # the whole run's time axis, labelled below the displacement
+        ax_s.tick_params(labelbottom=False)
+        ax_s.set_xlabel("")
         ax_x.set(xlabel="time (s)", ylabel="displacement (in)")
     finish(axes)
     if title:
