@@ -143,7 +143,7 @@ def command_verdicts(camp: Campaign) -> list[CommandVerdict]:
         else:
             word = WORDS.get(r.verdict, "NO-GO")
             reasons = r.reasons
-            stale = v.stale_inputs(camp.base)
+            stale = camp.stale(step)
             if stale:
                 changed = ", ".join(s.path for s in stale)
                 reasons = (f"inputs changed since the check ran ({changed}): run it again",)
@@ -153,10 +153,15 @@ def command_verdicts(camp: Campaign) -> list[CommandVerdict]:
 
 
 def _verdict_html(verdicts: list[CommandVerdict], found: list[Finding]) -> str:
+    def warned(v: CommandVerdict) -> str:
+        steps = {f"{kind}/{v.command}" for kind in ("commands", "check", "rehearse")}
+        n = sum(f.step in steps and f.level in ("error", "warning") for f in found)
+        return f'<li><a href="#warnings">{n} warning(s)</a> for this command</li>' if n else ""
+
     cards = "".join(
         f'<div class="card {v.css}" data-word="{H.esc(v.word)}"><span class="word">'
         f'{H.esc(v.word)}</span><a class="cmd" href="#{_slug(v.step)}">{H.esc(v.command)}</a>'
-        f"<ul>{''.join(f'<li>{H.esc(r)}</li>' for r in v.reasons[:2])}</ul></div>"
+        f"<ul>{''.join(f'<li>{H.esc(r)}</li>' for r in v.reasons[:2])}{warned(v)}</ul></div>"
         for v in verdicts
     )
     if not verdicts:
@@ -207,7 +212,7 @@ _SETTINGS = (
 def _testlog_html(camp: Campaign, log: Any) -> tuple[str, list[Finding]]:
     """The test-log header and its findings (a compiled header that is not the exported one)."""
     found: list[Finding] = []
-    src = f" from {log.source}" if log is not None and log.source else ""
+    src = f"[campaign] of {log.source}" if log is not None and log.source else "to fill in"
     if log is None:
         from .testlog import TestLog
 
@@ -221,7 +226,7 @@ def _testlog_html(camp: Campaign, log: Any) -> tuple[str, list[Finding]]:
             ("laboratory", _blank(log.laboratory)),
             ("notes", _blank(log.notes)),
         ],
-        ("", "as given" + src),
+        ("", src),
     )
     given = {e.name: e for e in log.equipment}
     rows = []
@@ -324,8 +329,8 @@ def _equipment_row(name: str, e: Any, said: str) -> list[Any]:
 
 
 # -- sections ---------------------------------------------------------------------------------
-def _provenance_html(v: Version, base: Path | None) -> str:
-    changed = {s.path for s in v.stale_inputs(base)}
+def _provenance_html(v: Version, camp: Campaign) -> str:
+    changed = {s.path for s in camp.stale(v.step)}
     rows = [
         (
             "input",
@@ -403,6 +408,8 @@ def _badge(v: Version, step: str, camp: Campaign, found: list[Finding]) -> tuple
             status = "warning"
         if "error" in levels:
             status = "error"
+        elif "warning" in levels and status == "ok":
+            status = "warning"  # GO, with a warning of its own (amber, not green)
         if v.status == "failed":
             status = "failed"
         return status, f'<span class="badge {status}">{H.esc(word)}</span>'
@@ -413,7 +420,7 @@ def _badge(v: Version, step: str, camp: Campaign, found: list[Finding]) -> tuple
     else:
         status = v.status
     badges = H.badge(status)
-    if v.stale_inputs(camp.base):
+    if camp.stale(step):
         badges += H.badge("stale")
     return status, badges
 
@@ -432,7 +439,7 @@ def _section(
         why = v.note if v is not None else "no result recorded in the campaign file"
         body = f"<p><b>not run</b>: {H.esc(why)}</p>"
         if v is not None:
-            body += _provenance_html(v, camp.base)
+            body += _provenance_html(v, camp)
         html = (
             f'<section class="step" id="{sid}" data-step="{H.esc(step)}" data-status="not run">'
             f'<h2>{H.esc(title)} <span class="small">({H.esc(step)})</span>{H.badge("not run")}'
@@ -464,7 +471,7 @@ def _section(
                 f'<p>Go/no-go (eft check): <a href="#{_slug(verdict.step)}">'
                 f"<b>{H.esc(verdict.word)}</b></a></p>"
             )
-    body += figures + recorded_html(v, result) + tables_html(v) + _provenance_html(v, camp.base)
+    body += figures + recorded_html(v, result) + tables_html(v) + _provenance_html(v, camp)
     status, badges = _badge(v, step, camp, found)
     html = (
         f'<section class="step" id="{sid}" data-step="{H.esc(step)}" data-status="{H.esc(status)}">'

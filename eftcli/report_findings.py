@@ -71,6 +71,13 @@ class Campaign:
     base: Path | None = None
     results: dict[str, Any] = field(default_factory=dict)
     unreadable: dict[str, str] = field(default_factory=dict)
+    _stale: dict[str, list[Any]] = field(default_factory=dict, repr=False)
+
+    def stale(self, step: str) -> list[Any]:
+        """The inputs of ``step`` that changed since it ran (each file hashed once)."""
+        if step not in self._stale:
+            self._stale[step] = self.versions[step].stale_inputs(self.base)
+        return self._stale[step]
 
     def result(self, step: str) -> Any:
         """The result of ``step`` (``None`` when absent or not readable)."""
@@ -348,8 +355,8 @@ def _displacements(camp: Campaign) -> Iterator[Finding]:
 
 
 def _stale(camp: Campaign) -> Iterator[Finding]:
-    for step, v in camp.versions.items():
-        for s in v.stale_inputs(camp.base):
+    for step in camp.versions:
+        for s in camp.stale(step):
             now = "is gone" if s.current == "missing" else "changed"
             yield Finding(
                 "warning",
