@@ -1,15 +1,20 @@
 """Benchmark of `eft screen`: 300 records (AT2, COSMOS and ESM files of 20-40 s, five bad files
 among them) screened for the Table 4.1 cart with the Table 4.2 flow curve, on 2 processes.
 
-Prints:
+The largest passing scale is the largest that passes every row of the nominal `eft check`
+(capacity rows, stability, command content, signals, interlocks and the rehearsal after the
+DSP's 10 s start-up).  Prints:
 
 * the wall time of the whole screening (``screen_records``, 2 workers), min and median of 5
   runs, and per record; the target is < 60 s for 300 records on 2 cores;
-* interleaved with it, the reference: a bisection with the capacity check (what a user does by
-  hand with `eft check`, to 0.01 %) on the first 20 records in one process, and the screening
-  of the same 20 in one process: the ratio of their times, and the largest difference of the
-  largest passing scale (the acceptance limit is 0.5 %);
-* the capacity checks per record of the screening's search.
+* interleaved with it, the reference: a bisection with `eft check` itself
+  (:func:`eftcli.design.gonogo.go_no_go`, to 0.01 %; what a user does by hand) on the first
+  records in one process, and the screening of the same records in one process: the ratio
+  of their times, and the largest difference of the largest passing scale (the acceptance
+  limit is 0.5 %), with agreement on the records that no scale passes;
+* the checks per record of the screening's search: capacity-row checks (no rehearsal) and
+  `eft check` runs (one rehearsal each), min / median / mean / max, and how the records end
+  (a passing scale, or no scale passes and why).
 
 Run: ``.venv/bin/python benchmarks/bench_screen.py [--quick]`` (``--quick``: 60 records, 3 runs).
 """
@@ -30,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 
 from eftcli.config import load_system  # noqa: E402
 from eftcli.constants import IN_PER_CM  # noqa: E402
-from eftcli.design.capacity import check_capacity  # noqa: E402
+from eftcli.design.gonogo import go_no_go  # noqa: E402
 from eftcli.flowtable import FlowCurve  # noqa: E402
 from eftcli.force_commands import make_command  # noqa: E402
 from eftcli.records import read_record  # noqa: E402
@@ -119,31 +124,46 @@ def make_records(folder: Path, n: int) -> list[Path]:
     return paths
 
 
-def bisection(cfg, cmd, flow, rel=1e-4) -> float:
+def bisection(cfg, cmd, flow, rel=1e-4) -> tuple[float | None, int]:
+    """Largest scale passing `eft check` by bisection (``None``: none down to 1/1024), and the
+    number of checks it took."""
+    n = 0
+
     def ok(s):
-        return check_capacity(cfg, replace(cmd, samples=cmd.samples * s), flow).passed
+        nonlocal n
+        n += 1
+        return go_no_go(cfg, replace(cmd, samples=cmd.samples * s), flow=flow).passed
 
     lo, hi = 0.0, 1.0
-    while ok(hi):
-        lo, hi = hi, hi * 2
+    if ok(hi):
+        while ok(2 * hi):
+            hi *= 2
+        lo, hi = hi, 2 * hi
+    else:
+        while not ok(hi / 2):
+            hi /= 2
+            if hi < 1 / 1024:
+                return None, n
+        lo = hi / 2
     while hi - lo > rel * hi:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
+    return lo, n
 
 
 def main() -> None:
     quick = "--quick" in sys.argv
-    n, runs = (60, 3) if quick else (300, 5)
+    n, runs, n_ref = (60, 3, 6) if quick else (300, 5, 10)
     cfg = load_system(SYSTEM)
     flow = FlowCurve.thesis_table_4_2()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paths = make_records(folder, n)
-        subset = [p for p in paths if not p.name.startswith("bad")][:20]
+        subset = [p for p in paths if not p.name.startswith("bad")][:n_ref]
         # warm-up (numba kernels, imports)
         screen_records(subset[:2], cfg, flow, workers=1)
-        wall, ref_t, sub_t, worst = [], [], [], 0.0
+        wall, ref_t, sub_t, worst, ref_checks = [], [], [], 0.0, []
+        disagree = []
         result = None
         for _ in range(runs):
             t = time.perf_counter()
@@ -157,34 +177,54 @@ def main() -> None:
             for p in subset:
                 rec = read_record(p)
                 cmd = make_command(rec, mass=cfg.require("structure.mass"), scale=1.0).trace
-                refs[str(p)] = bisection(cfg, cmd, flow)
+                refs[str(p)], k = bisection(cfg, cmd, flow)
+                ref_checks.append(k)
             ref_t.append(time.perf_counter() - t)
             for r in sub.rows:
-                worst = max(worst, abs(r.max_scale / refs[r.file] - 1))
+                ref = refs[r.file]
+                if ref is None or r.no_scale:
+                    if (ref is None) != bool(r.no_scale):
+                        disagree.append(r.file)
+                    continue
+                worst = max(worst, abs(r.max_scale / ref - 1))
         assert result is not None
         good = [r for r in result.rows if not r.error]
-        checks = [r.checks for r in good]
+        passing = [r for r in good if not r.no_scale]
         print(
-            f"records: {result.files} files, {len(good)} screened, {result.failed} bad (listed, batch not stopped)"
+            f"records: {result.files} files, {len(good)} screened, {result.failed} bad (listed, batch not stopped); "
+            f"{len(passing)} with a passing scale, {len(good) - len(passing)} that no scale passes "
+            f"({', '.join(sorted({r.binding_limit for r in good if r.no_scale}))})"
         )
         print(
             f"eft screen, 2 workers, {n} records: min {min(wall):.2f} s, median {statistics.median(wall):.2f} s "
             f"({1000 * min(wall) / n:.1f} ms per record; target < 60 s for 300)"
         )
         print(
-            f"20 records in one process: screening {statistics.median(sub_t):.2f} s, bisection with the check "
-            f"{statistics.median(ref_t):.2f} s: ratio {statistics.median(ref_t) / statistics.median(sub_t):.1f}x (median of {runs})"
+            f"{n_ref} records in one process: screening {statistics.median(sub_t):.2f} s, bisection with eft check "
+            f"{statistics.median(ref_t):.2f} s ({statistics.median(ref_checks):g} checks per record): "
+            f"ratio {statistics.median(ref_t) / statistics.median(sub_t):.1f}x (median of {runs})"
         )
         print(
-            f"largest passing scale vs the bisection: worst difference {100 * worst:.3f} % (limit 0.5 %)"
+            f"largest passing scale vs the bisection with eft check: worst difference {100 * worst:.3f} % "
+            f"(limit 0.5 %); 'no scale passes' disagreements: {len(disagree)}"
         )
-        print(
-            f"capacity checks per record: min {min(checks)}, median {statistics.median(checks):g}, max {max(checks)}"
-        )
-        pgas = [r.max_pga_g for r in good]
-        print(
-            f"largest passing PGA: {min(pgas):.3f} to {max(pgas):.3f} g; binding: {sorted({r.binding_limit for r in good})}"
-        )
+        for name, vals in (
+            ("capacity-row checks", [r.capacity_checks for r in good]),
+            ("eft check runs (rehearsals)", [r.checks for r in good]),
+            ("eft check runs, records with a passing scale", [r.checks for r in passing]),
+            ("eft check runs, records no scale passes", [r.checks for r in good if r.no_scale]),
+        ):
+            if vals:
+                print(
+                    f"{name} per record: min {min(vals)}, median {statistics.median(vals):g}, "
+                    f"mean {statistics.mean(vals):.2f}, max {max(vals)}"
+                )
+        pgas = [r.max_pga_g for r in passing]
+        if pgas:
+            print(
+                f"largest passing PGA: {min(pgas):.3f} to {max(pgas):.3f} g; binding: "
+                f"{sorted({r.binding_limit for r in passing})}"
+            )
 
 
 if __name__ == "__main__":

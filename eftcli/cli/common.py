@@ -2,6 +2,9 @@
 
 * :data:`FORCE` - the ``--force`` option allowing an existing output to be replaced.
 * :data:`CONFIG` - the ``--config`` option naming the system file.
+* :data:`COMPENSATION`, :data:`LEVEL`, :data:`LEAKAGE_RANGE` - the options of ``eft check``
+  that ``eft screen`` and ``make-command --pga max`` evaluate too (:func:`leakage_bounds`
+  parses the last).
 * :func:`console` / :func:`print_table` - rich summaries on standard output.
 * :func:`command_line` - the command line, for provenance records.
 """
@@ -11,6 +14,7 @@ from __future__ import annotations
 import shlex
 import sys
 from collections.abc import Iterable, Sequence
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +27,36 @@ CONFIG_OPTIONAL = typer.Option(
 )
 PLOT = typer.Option(None, "--plot", help="Also write a figure to this PNG file.")
 STORE = typer.Option(None, "--store", help="Also record the result in this campaign file (HDF5).")
+
+
+class CheckCompensation(StrEnum):
+    """Compensation the DSP will run (Sections 6.3-6.4)."""
+
+    nonlinear = "nonlinear"
+    linear = "linear"
+    none = "none"
+
+
+COMPENSATION = typer.Option(
+    CheckCompensation.nonlinear, "--compensation", help="Compensation the DSP will run."
+)
+LEVEL = typer.Option(1.0, "--level", help="Compensation level, fraction.")
+LEAKAGE_RANGE = typer.Option(
+    None,
+    "--leakage-range",
+    help="Leakage of the robust corners START:STOP (in^3/s/ksi); default [uncertainty] "
+    "leakage_min/max (4/5.5 and 8/5.5 of C_l, Eq. 4.8).",
+)
+
+
+def leakage_bounds(text: str | None) -> tuple[float, float] | None:
+    """``--leakage-range START:STOP`` as the (smallest, largest) leakage, in^3/s/ksi."""
+    if text is None:
+        return None
+    from ..design.stability import parse_range
+
+    r = parse_range(text)
+    return float(r[0]), float(r[-1])
 
 
 def console():  # -> rich.console.Console

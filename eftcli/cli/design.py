@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import re
-from enum import StrEnum
 from pathlib import Path
 
 import typer
 
 from .common import (
+    COMPENSATION,
     CONFIG,
     FORCE,
+    LEAKAGE_RANGE,
+    LEVEL,
     PLOT,
     STORE,
+    CheckCompensation,
     check_outputs,
     command_line,
+    leakage_bounds,
     note,
     print_table,
     record_step,
@@ -303,14 +307,6 @@ def compensation(
     record_step(store, "design/compensation", result, COMPENSATION_UNITS, [config])
 
 
-class CheckCompensation(StrEnum):
-    """Compensation the DSP will run (Sections 6.3-6.4)."""
-
-    nonlinear = "nonlinear"
-    linear = "linear"
-    none = "none"
-
-
 def check(
     command_file: Path = typer.Argument(
         ..., help="Effective-force command file (Appendix 5 format; kip, s)."
@@ -333,22 +329,15 @@ def check(
         "--accept-marginal",
         help="Exit 0 on a marginal verdict (nominal passes, a corner does not); default exit 1.",
     ),
-    leakage_range: str | None = typer.Option(
-        None,
-        "--leakage-range",
-        help="Leakage of the robust corners START:STOP (in^3/s/ksi); default [uncertainty] "
-        "leakage_min/max (4/5.5 and 8/5.5 of C_l, Eq. 4.8).",
-    ),
+    leakage_range: str | None = LEAKAGE_RANGE,
     header: Path | None = typer.Option(
         None,
         "--header",
         help="An eft_nonlinear.h to compare with the system file (and --flow); any value "
         "that differs fails the check.",
     ),
-    compensation: CheckCompensation = typer.Option(
-        CheckCompensation.nonlinear, "--compensation", help="Compensation the DSP will run."
-    ),
-    level: float = typer.Option(1.0, "--level", help="Compensation level, fraction."),
+    compensation: CheckCompensation = COMPENSATION,
+    level: float = LEVEL,
     out: Path | None = OUT,
     store: Path | None = STORE,
     force: bool = FORCE,
@@ -362,7 +351,6 @@ def check(
     from ..config import load_system
     from ..design.compensation import check_flow_table
     from ..design.gonogo import go_no_go
-    from ..design.stability import parse_range
     from ..fileio import check_input
     from ..flowtable import read_flow_table
     from ..force_commands import read_command
@@ -378,10 +366,7 @@ def check(
         check_flow_table(curve, cfg, "--flow")
     if header is not None:
         check_input(header)
-    lr = None
-    if leakage_range is not None:
-        r = parse_range(leakage_range)
-        lr = (float(r[0]), float(r[-1]))
+    lr = leakage_bounds(leakage_range)
     result = go_no_go(
         cfg,
         command,

@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
+from typing import Any
 
 import typer
 
+from ..errors import LimitExceededError
 from ..limits import MAX_COMMAND_DURATION, MAX_PEAK_SHORTFALL
-from .common import FORCE, PLOT, note, print_table, warn
+from .common import (
+    COMPENSATION,
+    FORCE,
+    LEAKAGE_RANGE,
+    LEVEL,
+    PLOT,
+    CheckCompensation,
+    leakage_bounds,
+    note,
+    print_table,
+    warn,
+)
 
 
 class Units(StrEnum):
@@ -96,6 +111,15 @@ def make_command(
     flow: Path | None = typer.Option(
         None, "--flow", help="Identified flow table for --pga max (as eft check --flow)."
     ),
+    robust: bool = typer.Option(
+        False,
+        "--robust",
+        help="--pga max: the largest scale passing eft check --robust (every corner of "
+        "[uncertainty]) instead of the nominal check.",
+    ),
+    compensation: CheckCompensation = COMPENSATION,
+    level: float = LEVEL,
+    leakage_range: str | None = LEAKAGE_RANGE,
     start: float | None = typer.Option(
         None, "--start", help="Start of the segment to use, s of record time."
     ),
@@ -191,6 +215,13 @@ def make_command(
     band = _band(bandpass) if bandpass is not None else None
     if window is not None and (start is not None or end is not None):
         raise OptionError("give --window arias or --start/--end, not both")
+    pga_max = None
+    if pga is not None and pga.strip().lower() == "max":
+        pga_max = _pga_max_check(
+            cfg, flow, safety, scale, robust, compensation, level, leakage_range
+        )
+    elif robust or leakage_range is not None:
+        raise OptionError("--robust and --leakage-range apply to --pga max only")
     for name, rec in chosen:
         target = out if name is None else out.with_name(f"{out.stem}_{_safe(name)}{out.suffix}")
         if name is not None:
@@ -208,9 +239,6 @@ def make_command(
             target,
             m,
             pga,
-            safety,
-            flow,
-            config,
             scale,
             w_start if window else start,
             w_end if window else end,
@@ -222,7 +250,34 @@ def make_command(
             record,
             allow_unusual=allow_unusual,
             cfg=cfg,
+            pga_max=pga_max,
         )
+
+
+@dataclass(frozen=True)
+class _PgaMax:
+    """What ``--pga max`` evaluates: the check (as ``eft check`` with the same options) and
+    the safety factor on its largest passing scale."""
+
+    cfg: Any  # SystemConfig
+    flow: Any  # FlowCurve | None
+    check: Any  # eftcli.screen.CheckOptions
+    safety: float
+
+
+def _pga_max_check(cfg, flow, safety, scale, robust, compensation, level, leakage_range) -> _PgaMax:
+    from ..errors import OptionError
+    from ..screen import CheckOptions
+    from .screen import read_checked_flow
+
+    if cfg is None:
+        raise OptionError("--pga max needs --config (the system file eft check reads)")
+    if scale is not None:
+        raise OptionError("give --scale or --pga, not both")
+    if not (0 < safety <= 1):
+        raise OptionError(f"--safety must be in (0, 1], got {safety:g}")
+    check = CheckOptions(compensation.value, level, robust, leakage_bounds(leakage_range))
+    return _PgaMax(cfg, read_checked_flow(flow, cfg), check, safety)
 
 
 def _pga_value(value: str | None) -> str | None:
@@ -260,9 +315,6 @@ def _make_one(
     out,
     m,
     pga,
-    safety,
-    flow,
-    config,
     scale,
     start,
     end,
@@ -275,38 +327,40 @@ def _make_one(
     *,
     allow_unusual=False,
     cfg=None,
+    pga_max: _PgaMax | None = None,
 ):  # noqa: PLR0913
     """Make, write and summarise one command (the shared body of make-command); with ``cfg``
-    (``--config``) the peak force is checked against the actuator's reach."""
+    (``--config``) the peak force is checked against the actuator's reach; with ``pga_max``
+    (``--pga max``) the scale is the largest passing the check times the safety factor, and
+    the command made is checked before it is written."""
     from ..errors import OptionError
     from ..force_commands import make_command as build
     from ..force_commands import write_command
 
     pga_value: float | None = None
-    search = None
-    if pga is not None and pga.strip().lower() == "max":
-        if config is None:
-            raise OptionError("--pga max needs --config (the system file eft check reads)")
-        if scale is not None:
-            raise OptionError("give --scale or --pga, not both")
-        if not (0 < safety <= 1):
-            raise OptionError(f"--safety must be in (0, 1], got {safety:g}")
-        from ..config import load_system
+    search = largest = None
+    if pga_max is not None:
         from ..screen import max_passing_scale
 
-        curve = None
-        if flow is not None:
-            from ..flowtable import read_flow_table
-
-            curve = read_flow_table(flow)
         search, _pga1 = max_passing_scale(
-            load_system(config), rec, curve, start=start, end=end, dt=dt, taper=taper
+            pga_max.cfg,
+            rec,
+            pga_max.flow,
+            check=pga_max.check,
+            start=start,
+            end=end,
+            dt=dt,
+            taper=taper,
         )
-        if search.scale <= 0:
-            raise OptionError(
-                f"{record}: no scale passes eft check ({search.binding_limit} fails at any scale)"
-            )
-        scale = safety * search.scale
+        largest = search.scale_robust if pga_max.check.robust else search.scale
+        why = (
+            (search.no_scale_robust or search.no_scale) if pga_max.check.robust else search.no_scale
+        )
+        if why:
+            raise LimitExceededError(f"{record}: --pga max: {why}")
+        if not math.isfinite(largest):
+            raise LimitExceededError(f"{record}: --pga max: no passing scale found")
+        scale = pga_max.safety * largest
     elif pga is not None:
         try:
             pga_value = float(pga)
@@ -325,10 +379,13 @@ def _make_one(
         allow_unusual=allow_unusual,
     )
     note_line = res.note()
-    if search is not None:
+    if pga_max is not None:
+        assert search is not None and largest is not None
+        what, bind = _pga_max_words(pga_max, search)
+        verdict = _verify_pga_max(pga_max, res.trace, record, what, largest)
         note_line += (
-            f"; --pga max: {safety:g} x the largest scale passing eft check {search.scale:.6g}"
-            f" (binding: {search.binding_limit})"
+            f"; --pga max: {pga_max.safety:g} x the largest scale passing {what} {largest:.6g}"
+            f" (binding: {bind}); {what} on this command: {verdict}"
         )
     peak, t_peak = res.trace.peak()
     reach = "" if cfg is None else _actuator_reach(cfg, abs(peak), allow_unusual)
@@ -348,10 +405,14 @@ def _make_one(
             ("segment", f"{res.start:g} to {res.end:g}", "s"),
         ],
     )
-    if search is not None:
+    if pga_max is not None:
+        assert search is not None and largest is not None
+        what, bind = _pga_max_words(pga_max, search)
+        runs = search.robust_checks if pga_max.check.robust else search.checks
         note(
-            f"--pga max: largest scale passing eft check {search.scale:.6g} (binding: "
-            f"{search.binding_limit}, {search.evaluations} checks) x safety {safety:g} = {res.scale:.6g}"
+            f"--pga max: largest scale passing {what} {largest:.6g} (binding: {bind}; "
+            f"{search.capacity_checks} capacity-row checks, {runs} {what} runs) x safety "
+            f"{pga_max.safety:g} = {res.scale:.6g}; {what} on the command written: {verdict}"
         )
     ratio = rec.dt / dt
     lossy = MAX_PEAK_SHORTFALL.value
@@ -397,6 +458,37 @@ def _make_one(
 
         plot_command(res.trace, plot, title=f"P_eff = -m a_g from {record.name}", overwrite=force)
         note(f"figure {plot}")
+
+
+def _pga_max_words(pga_max: _PgaMax, search) -> tuple[str, str]:
+    """The check ``--pga max`` used ("eft check" or "eft check --robust") and its binding row."""
+    if pga_max.check.robust:
+        corner = search.binding_corner_robust
+        return "eft check --robust", search.binding_limit_robust + (
+            f" at {corner}" if corner else ""
+        )
+    return "eft check", search.binding_limit
+
+
+def _verify_pga_max(pga_max: _PgaMax, command, record, what: str, largest: float) -> str:
+    """Run the check on the command ``--pga max`` made (through the screening's adapter);
+    refuse it (:class:`~eftcli.errors.LimitExceededError`) unless the verdict is "pass"."""
+    from ..screen import utilisation
+
+    u = utilisation(
+        pga_max.cfg,
+        command,
+        pga_max.flow,
+        1.0,
+        level="robust" if pga_max.check.robust else "nominal",
+        check=pga_max.check,
+    )
+    if not u.passed:
+        raise LimitExceededError(
+            f"{record}: --pga max: the command at {pga_max.safety:g} x {largest:.6g} does not "
+            f"pass {what} ({u.verdict}: {'; '.join(u.reasons)}): lower --safety"
+        )
+    return u.verdict
 
 
 def _actuator_reach(cfg, peak: float, allow_unusual: bool) -> str:

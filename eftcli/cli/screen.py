@@ -6,7 +6,19 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG, FORCE, check_outputs, console, note, warn
+from .common import (
+    COMPENSATION,
+    CONFIG,
+    FORCE,
+    LEAKAGE_RANGE,
+    LEVEL,
+    CheckCompensation,
+    check_outputs,
+    console,
+    leakage_bounds,
+    note,
+    warn,
+)
 from .exit_codes import EXIT_INPUT
 from .records import RECORD_DT, UNITS, Units
 
@@ -22,8 +34,20 @@ def screen(
     ),
     config: Path = CONFIG,
     flow: Path | None = typer.Option(
-        None, "--flow", help="Identified flow table (CSV) for the spool-opening check."
+        None,
+        "--flow",
+        help="Identified flow table (CSV) of eft check --flow (spool check, rehearsal); "
+        "refused when its initial slope is not 0.7-1.3 x the system file's K_v.",
     ),
+    compensation: CheckCompensation = COMPENSATION,
+    level: float = LEVEL,
+    robust: bool = typer.Option(
+        False,
+        "--robust",
+        help="Also the largest scale passing eft check --robust (every corner of "
+        "[uncertainty]; 33 rehearsals per check): max_scale_robust, its binding row and corner.",
+    ),
+    leakage_range: str | None = LEAKAGE_RANGE,
     out: Path | None = typer.Option(None, "--out", "-o", help="Write the table as CSV."),
     html: Path | None = typer.Option(None, "--html", help="Write the table as an HTML page."),
     dt: float = typer.Option(0.002, "--dt", help="Command time step, s."),
@@ -41,27 +65,26 @@ def screen(
     force: bool = FORCE,
 ) -> None:
     """Largest scale factor (and PGA, g) of each record whose effective-force command passes
-    every limit of `eft check`, with the limit that binds first; PGA, Arias intensity (in/s),
-    D5-95 (s), Sa and Fourier amplitude at f_n.  Units: kip, in, s; g = 386.1 in/s^2."""
+    every row of `eft check` (capacity, stability, command content, signals, interlocks and
+    the rehearsal after the DSP's 10 s start-up; same options), with the row that binds
+    first, or "no scale passes" and why; PGA, Arias intensity (in/s), D5-95 (s), Sa and
+    Fourier amplitude at f_n.  Units: kip, in, s; g = 386.1 in/s^2."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ..config import load_system
     from ..fileio import write_text
-    from ..screen import ScreenOptions, screen_records, to_csv, to_html
+    from ..screen import CheckOptions, ScreenOptions, screen_records, to_csv, to_html
 
     check_outputs(force, out, html)
     cfg = load_system(config)
-    curve = None
-    if flow is not None:
-        from ..flowtable import read_flow_table
-
-        curve = read_flow_table(flow)
+    curve = read_checked_flow(flow, cfg)
     options = ScreenOptions(
         dt=dt,
         taper=taper,
         units=units.value if units else None,
         record_dt=record_dt,
         all_components=all_components,
+        check=CheckOptions(compensation.value, level, robust, leakage_bounds(leakage_range)),
     )
     with Progress(
         TextColumn("screening"),
@@ -92,6 +115,19 @@ def screen(
         warn(f"{result.failed} of {result.files} files could not be screened (listed above)")
 
 
+def read_checked_flow(flow: Path | None, cfg):  # -> FlowCurve | None
+    """The ``--flow`` table, refused as ``eft check --flow`` refuses it (initial slope not
+    0.7-1.3 x K_v: other units or scaled); ``None`` without ``--flow``."""
+    if flow is None:
+        return None
+    from ..design.compensation import check_flow_table
+    from ..flowtable import read_flow_table
+
+    curve = read_flow_table(flow)
+    check_flow_table(curve, cfg, "--flow")
+    return curve
+
+
 def _print(result) -> None:  # result: eftcli.screen.Screening
     from rich.markup import escape
     from rich.table import Table
@@ -113,25 +149,53 @@ def _print(result) -> None:  # result: eftcli.screen.Screening
         ("max PGA", "g", "right"),
         ("binding limit", "", "left"),
     ]
+    if result.robust:
+        cols += [
+            ("robust max scale", "", "right"),
+            ("robust max PGA", "g", "right"),
+            ("robust binding (corner)", "", "left"),
+        ]
     for name, unit, just in cols:
         table.add_column(f"{name} ({unit})" if unit else name, justify=just)  # type: ignore[arg-type]
     for r in result.rows:
         if r.error:
             continue
-        table.add_row(
+        cells = [
             escape(Path(r.file).name),
             r.format,
             escape(r.component),
             fmt(r.pga_g, 4),
             fmt(r.d5_95, 4),
             fmt(r.sa_fn_g, 4),
-            fmt(r.max_scale, 5),
-            fmt(r.max_pga_g, 4),
-            escape(r.binding_limit),
-        )
+            *_scale_cells(r.max_scale, r.max_pga_g, r.binding_limit, r.no_scale),
+        ]
+        if result.robust:
+            cells += _scale_cells(
+                r.max_scale_robust,
+                r.max_pga_g_robust,
+                r.binding_limit_robust
+                + (f" ({r.binding_corner_robust})" if r.binding_corner_robust else ""),
+                r.no_scale_robust,
+            )
+        table.add_row(*cells)
     console().print(table)
+    for r in result.rows:
+        if r.no_scale:
+            console().print(f"{escape(Path(r.file).name)}: {escape(r.no_scale)}")
     for r in result.errors:
         console().print(f"[red]error[/]: {escape(r.error)}")
+    none = sum(1 for r in result.rows if r.no_scale)
     note(
-        f"{result.files} files, {result.files - result.failed} screened, {result.failed} with errors"
+        f"{result.files} files, {result.files - result.failed} screened, {result.failed} with "
+        f"errors; {none} row(s) that no scale passes"
     )
+
+
+def _scale_cells(scale: float, pga: float, binding: str, no_scale: str) -> list[str]:
+    from rich.markup import escape
+
+    from .common import fmt
+
+    if no_scale:
+        return ["none", "none", escape(f"{binding} (fails at any scale)")]
+    return [fmt(scale, 5), fmt(pga, 4), escape(binding)]
