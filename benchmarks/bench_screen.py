@@ -12,15 +12,25 @@ DSP's 10 s start-up).  Prints:
   records in one process, and the screening of the same records in one process: the ratio
   of their times, and the largest difference of the largest passing scale (the acceptance
   limit is 0.5 %), with agreement on the records that no scale passes;
+* the CPU time of the screening over all its processes: on a shared machine the wall time
+  grows with the other work, the CPU time hardly; CPU time / 2 is the wall time on 2 idle
+  cores;
 * the checks per record of the screening's search: capacity-row checks (no rehearsal) and
   `eft check` runs (one rehearsal each), min / median / mean / max, and how the records end
-  (a passing scale, or no scale passes and why).
+  (a passing scale, or no scale passes and why);
+* with ``--robust``: the first 4 records screened with the robust check too (2 workers) for
+  the cart (whose robust check passes no scale: a stability row at a corner) and for the
+  one-story frame of Chapter 8 (linear K_v): time and `eft check --robust` runs per record
+  (each rehearses the nominal point and the 32 corners).
 
-Run: ``.venv/bin/python benchmarks/bench_screen.py [--quick]`` (``--quick``: 60 records, 3 runs).
+Run: ``.venv/bin/python benchmarks/bench_screen.py [--quick] [--robust]`` (``--quick``: 60
+records, 3 runs).
 """
 
 from __future__ import annotations
 
+import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -41,9 +51,10 @@ from eftcli.force_commands import make_command  # noqa: E402
 from eftcli.records import read_record  # noqa: E402
 from eftcli.records.at2 import write_at2  # noqa: E402
 from eftcli.records.synthetic import synthetic_record  # noqa: E402
-from eftcli.screen import ScreenOptions, screen_records  # noqa: E402
+from eftcli.screen import CheckOptions, ScreenOptions, screen_records  # noqa: E402
 
 SYSTEM = ROOT / "pipelines" / "sdof-cart" / "system.toml"
+ONE_STORY = ROOT / "pipelines" / "one-story" / "system.toml"
 
 
 def _esm(path: Path, acc_cm: np.ndarray, dt: float) -> None:
@@ -162,13 +173,14 @@ def main() -> None:
         subset = [p for p in paths if not p.name.startswith("bad")][:n_ref]
         # warm-up (numba kernels, imports)
         screen_records(subset[:2], cfg, flow, workers=1)
-        wall, ref_t, sub_t, worst, ref_checks = [], [], [], 0.0, []
+        wall, cpu, ref_t, sub_t, worst, ref_checks = [], [], [], [], 0.0, []
         disagree = []
         result = None
         for _ in range(runs):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), _cpu()
             result = screen_records([folder], cfg, flow, ScreenOptions(), workers=2)
             wall.append(time.perf_counter() - t)
+            cpu.append(_cpu() - c)
             t = time.perf_counter()
             sub = screen_records(subset, cfg, flow, workers=1)
             sub_t.append(time.perf_counter() - t)
@@ -197,7 +209,13 @@ def main() -> None:
         )
         print(
             f"eft screen, 2 workers, {n} records: min {min(wall):.2f} s, median {statistics.median(wall):.2f} s "
-            f"({1000 * min(wall) / n:.1f} ms per record; target < 60 s for 300)"
+            f"({1000 * min(wall) / n:.1f} ms per record; target < 60 s for 300); load average "
+            f"{os.getloadavg()[0]:.1f} on {len(os.sched_getaffinity(0))} CPUs"
+        )
+        print(
+            f"CPU time of the screening, all processes: min {min(cpu):.2f} s, median "
+            f"{statistics.median(cpu):.2f} s ({1000 * min(cpu) / n:.1f} ms per record): "
+            f"{min(cpu) / 2:.1f} s on 2 idle cores"
         )
         print(
             f"{n_ref} records in one process: screening {statistics.median(sub_t):.2f} s, bisection with eft check "
@@ -225,6 +243,37 @@ def main() -> None:
                 f"largest passing PGA: {min(pgas):.3f} to {max(pgas):.3f} g; binding: "
                 f"{sorted({r.binding_limit for r in passing})}"
             )
+        if "--robust" in sys.argv:
+            four = [p for p in paths if not p.name.startswith("bad")][:4]
+            for name, system, curve in (
+                ("cart", cfg, flow),
+                ("one-story", load_system(ONE_STORY), None),
+            ):
+                t, c = time.perf_counter(), _cpu()
+                opts = ScreenOptions(check=CheckOptions(robust=True))
+                rob = screen_records(four, system, curve, opts, workers=2)
+                t, c = time.perf_counter() - t, _cpu() - c
+                print(
+                    f"robust, {name}: {len(four)} records in {t:.1f} s ({t / len(four):.1f} s per "
+                    f"record; CPU {c / len(four):.1f} s per record); eft check --robust runs per "
+                    f"record: {[r.robust_checks for r in rob.rows]}"
+                )
+                for r in rob.rows:
+                    what = (
+                        r.no_scale_robust
+                        or f"{r.max_scale_robust:.4g} of {r.max_scale:.4g} nominal "
+                        f"({r.binding_limit_robust} at {r.binding_corner_robust})"
+                    )
+                    print(f"  {Path(r.file).name}: {what}")
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (the pool's workers)."""
+    me, kids = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 if __name__ == "__main__":

@@ -244,7 +244,6 @@ class _Found:
     lo: Utilisation | None
     hi: Utilisation | None
     evaluations: int
-    followed: frozenset[str]
     anywhere: Utilisation | None = None  # the check failing at the vanishing scale
 
 
@@ -254,7 +253,6 @@ class _Stage:
     (those known to grow with the scale, and every row that has failed)."""
 
     run: Callable[[float], Utilisation]
-    accept: float
     evals: list[Utilisation] = field(default_factory=list)
     growing: set[str] = field(default_factory=set)
     n: int = 0
@@ -297,10 +295,11 @@ def _stage(
     ``start`` holds evaluations already made at this level.  The check at
     :data:`PROBE_SCALE` is made first with ``probe_first``, else when none has passed and a
     row has failed at two scales with a utilisation that hardly changed; when it fails, no
-    scale passes (``anywhere``).  ``slope``: the
-    exponent of the power law assumed before two checks give one.
+    scale passes (``anywhere``).  ``slope``: the exponent of the power law assumed before two
+    checks give one.  After ``budget`` checks the ends found so far are returned (the
+    passing end is still a passing scale; the caller reports the bracket's width).
     """
-    st = _Stage(run, accept, list(start), set(growing))
+    st = _Stage(run, list(start), set(growing))
     a = math.log1p(accept)
     probed = any(u.scale == PROBE_SCALE for u in st.evals)
     weights = {"lo": 1.0, "hi": 1.0}
@@ -311,12 +310,12 @@ def _stage(
             probed = True
             p = st.evaluate(PROBE_SCALE)
             if not p.passed:
-                return _Found(None, None, st.n, frozenset(st.followed()), p)
+                return _Found(None, None, st.n, p)
             continue
         if lo is not None and hi is not None and hi.scale / lo.scale - 1.0 <= accept:
-            return _Found(lo, hi, st.n, frozenset(st.followed()))
+            return _Found(lo, hi, st.n)
         if st.n >= budget:
-            return _Found(lo, hi, st.n, frozenset(st.followed()))
+            return _Found(lo, hi, st.n)
         names = st.followed()
         if lo is not None and hi is not None:
             x = _between(st.evals, lo, hi, names, weights, a)
@@ -934,9 +933,11 @@ def screen_records(
     cfg : SystemConfig
         The system file.
     flow : FlowCurve, optional
-        Identified flow curve for the spool-opening check.
+        Identified flow table (``eft check --flow``: the spool rows and the rehearsal; the
+        caller checks it against K_v as ``eft check`` does).
     options : ScreenOptions, optional
-        How commands are made (default :class:`ScreenOptions`).
+        How commands are made and the options of the check evaluated (default
+        :class:`ScreenOptions`: nominal ``eft check`` with the nonlinear compensation).
     workers : int, optional
         Processes (default: the CPUs available, at most 8); 1 screens in this process.
     on_progress : callable, optional

@@ -89,7 +89,8 @@ def test_screen_robust_and_no_scale_rows(tmp_path):
     assert float(a["max_scale_robust"]) <= float(a["max_scale"]) and a["binding_corner_robust"]
     assert b["max_scale"] == "" and b["max_scale_robust"] == ""
     assert b["no_scale"].startswith("no scale passes: command energy above 20 Hz")
-    assert "1 row(s) that no scale passes" in res.output
+    text = " ".join(res.output.split())
+    assert "no scale passes for 1 row(s): command energy above 20 Hz fails at any scale" in text
 
 
 def test_screen_refuses_a_flow_table_in_other_units(tmp_path):

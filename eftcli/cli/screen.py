@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
 import typer
@@ -153,7 +154,7 @@ def _print(result) -> None:  # result: eftcli.screen.Screening
         cols += [
             ("robust max scale", "", "right"),
             ("robust max PGA", "g", "right"),
-            ("robust binding (corner)", "", "left"),
+            ("robust binding", "", "left"),
         ]
     for name, unit, just in cols:
         table.add_column(f"{name} ({unit})" if unit else name, justify=just)  # type: ignore[arg-type]
@@ -171,23 +172,25 @@ def _print(result) -> None:  # result: eftcli.screen.Screening
         ]
         if result.robust:
             cells += _scale_cells(
-                r.max_scale_robust,
-                r.max_pga_g_robust,
-                r.binding_limit_robust
-                + (f" ({r.binding_corner_robust})" if r.binding_corner_robust else ""),
-                r.no_scale_robust,
+                r.max_scale_robust, r.max_pga_g_robust, r.binding_limit_robust, r.no_scale_robust
             )
         table.add_row(*cells)
     console().print(table)
-    for r in result.rows:
-        if r.no_scale:
-            console().print(f"{escape(Path(r.file).name)}: {escape(r.no_scale)}")
     for r in result.errors:
         console().print(f"[red]error[/]: {escape(r.error)}")
-    none = sum(1 for r in result.rows if r.no_scale)
+    # why no scale passes, once per reason (each row's own in the CSV/HTML)
+    for label, attr in (("", "binding_limit"), ("robust: ", "binding_limit_robust")):
+        flag = "no_scale" if not label else "no_scale_robust"
+        counts = Counter(getattr(r, attr) for r in result.rows if getattr(r, flag))
+        for row, k in counts.most_common():
+            note(f"{label}no scale passes for {k} row(s): {row} fails at any scale")
+    if result.robust:
+        corners = Counter(r.binding_corner_robust for r in result.rows if r.binding_corner_robust)
+        for corner, k in corners.most_common(3):
+            note(f"robust: binding corner of {k} row(s): {corner}")
     note(
         f"{result.files} files, {result.files - result.failed} screened, {result.failed} with "
-        f"errors; {none} row(s) that no scale passes"
+        "errors"
     )
 
 
@@ -197,5 +200,5 @@ def _scale_cells(scale: float, pga: float, binding: str, no_scale: str) -> list[
     from .common import fmt
 
     if no_scale:
-        return ["none", "none", escape(f"{binding} (fails at any scale)")]
+        return ["none", "none", escape(f"{binding} (any scale)")]
     return [fmt(scale, 5), fmt(pga, 4), escape(binding)]
