@@ -31,6 +31,7 @@ from typing import Any
 from .constants import G
 from .errors import ConfigError, MissingKeyError
 from .fileio import check_input, sha256_file
+from .limits import DISPLACEMENT_DEVIATION, TRACKING_RATIO_MAX, TRACKING_RATIO_MIN
 
 
 @dataclass(frozen=True)
@@ -153,6 +154,30 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
         ),
         "sample_period": KeySpec(
             "s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False, maximum=0.01
+        ),
+    },
+    # limits of the verdict of an evaluated test (eft evaluate); defaults: eftcli.limits
+    "evaluation": {
+        "ratio_fn_min": KeySpec(
+            "-",
+            "force/command Fourier ratio near f_n, lowest accepted",
+            TRACKING_RATIO_MIN.source,
+            default=TRACKING_RATIO_MIN.value,
+            maximum=1.0,
+        ),
+        "ratio_fn_max": KeySpec(
+            "-",
+            "force/command Fourier ratio near f_n, highest accepted",
+            TRACKING_RATIO_MAX.source,
+            default=TRACKING_RATIO_MAX.value,
+            maximum=10.0,
+        ),
+        "displacement_tolerance": KeySpec(
+            "-",
+            "peak displacement deviation from the expected, fraction",
+            DISPLACEMENT_DEVIATION.source,
+            default=DISPLACEMENT_DEVIATION.value,
+            maximum=1.0,
         ),
     },
 }
