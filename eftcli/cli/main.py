@@ -90,9 +90,9 @@ def _root(
 
 def _register() -> None:
     # Each module adds its commands to the root app; imports stay light (no scipy etc.).
-    from . import config, design, export, identify, records, report, simulate, store
+    from . import config, design, export, identify, posttest, records, report, simulate, store
 
-    for module in (config, records, identify, design, export, simulate, store, report):
+    for module in (config, records, identify, design, export, simulate, posttest, store, report):
         module.register(app)
 
 
