@@ -1,0 +1,116 @@
+"""The shakedown diagnosis (eftcli.posttest.diagnose) on synthetic tests with a known truth.
+
+Each deliberately wrong set-up of Appendix 3 / Sections 5.6, 6.6, 7.1.1 (flow curve 2 %
+high and low, 3 and 7 ms compensated against the valve's 5.2 ms, a P gain above the
+limit, a 2 in^3/s constant leakage) and a correct one, made by our simulator with 1 %
+sensor noise, and again by the independent reference simulator (another integrator, the
+command through the DSP, channels in volts with the recorder's polarity, offsets, a
+2-sample misalignment): the right cause and direction and nothing else, the flow scale
+within 0.005, the valve's delay within 0.5 ms, the command factor within 1 %.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import posttest_cases as pc
+import pytest
+
+pytestmark = pytest.mark.slow
+
+
+def _check(case, diag):
+    causes = [f.cause for f in diag.findings]
+    assert causes == case.expected
+    f = diag.fitted
+    if "p_gain_too_high" in case.expected:
+        return  # the vibration masks the other parameters (the note says so)
+    assert f.flow_scale == pytest.approx(case.truth["flow_scale"], abs=0.005)
+    assert f.servovalve_delay_ms == pytest.approx(1e3 * case.truth["servovalve_delay"], abs=0.5)
+    if "constant_leakage" not in case.expected:
+        assert f.command_factor == pytest.approx(1.0, abs=0.01)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("diagnose")
+
+
+@pytest.mark.parametrize("name", list(pc.CASES))
+def test_our_simulator(name, folder):
+    case = pc.ours(name, folder / "ours")
+    _, diag = pc.diagnose(case)
+    _check(case, diag)
+
+
+@pytest.mark.parametrize("name", list(pc.CASES))
+def test_reference_simulator(name, folder):
+    case = pc.reference(name, folder / "ref")
+    rec, diag = pc.diagnose(case)
+    # the record starts 2 samples late: the alignment finds the command's start
+    assert rec.alignment.lag == pytest.approx(case.truth["command_start"], abs=0.2 / 200)
+    _check(case, diag)
+
+
+def _band_level(force, command, dt, fn):
+    from eftcli.posttest.spectra import ratio_curve
+
+    c = ratio_curve(force, command, dt)
+    sel = c.selected(0.3, 10.0) & (np.abs(c.frequency / fn - 1.0) > 0.2)
+    return float(np.sum(c.content[sel] * np.log(c.ratio[sel])) / np.sum(c.content[sel]))
+
+
+def test_command_factor_of_the_leak(folder):
+    """The command factor against a brute-force scan of the simulator's --command-gain on
+    the true leaky system: the factor at which its force amplitude across the band equals
+    the leak-free system's."""
+    from eftcli.posttest.model import with_values
+    from eftcli.simulate import simulate
+
+    case = pc.ours("leak_2", folder / "ours")
+    _, diag = pc.diagnose(case)
+    cfg, cmd, fl = pc.cfg(), pc.sweep(), pc.flow()
+    fn = cfg.natural_frequency_hz()
+    opts = dict(flow=fl, compensation="nonlinear", output_dt=0.005)
+    ref = simulate(cfg, cmd, **opts).run.channels
+    target = _band_level(ref["force"], ref["command"], 0.005, fn)
+    leaky = with_values(cfg, {"actuator.constant_leakage": 2.0})
+    gains = np.linspace(1.1, 1.4, 7)
+    levels = []
+    for g in gains:
+        ch = simulate(leaky, cmd, command_gain=g, **opts).run.channels
+        levels.append(_band_level(ch["force"], ch["command"], 0.005, fn))
+    truth = float(np.interp(target, levels, gains))
+    assert diag.fitted.command_factor == pytest.approx(truth, rel=0.01)
+    assert diag.fitted.constant_leakage == pytest.approx(2.0, abs=0.2)
+    # the proposal: the leak in the system file, the factor on the command
+    assert diag.proposed_changes["actuator.constant_leakage"] == pytest.approx(2.0, abs=0.2)
+    assert diag.command_factor_proposed == pytest.approx(truth, rel=0.01)
+
+
+def test_before_and_after(folder):
+    """The simulated ratio with the proposed change is back near the correct set-up's."""
+    case = pc.ours("flow_2pct_high", folder / "ours")
+    _, diag = pc.diagnose(case)
+    by = {r.label: r for r in diag.ratios}
+    assert by["measured"].ratio_fn < 0.9  # the drop of Fig. 5.21
+    assert by["fitted (the test)"].ratio_fn == pytest.approx(by["measured"].ratio_fn, abs=0.02)
+    assert by["proposed"].ratio_fn == pytest.approx(0.988, abs=0.01)  # as the correct set-up
+    assert diag.flow_scale_proposed == pytest.approx(1 / 1.02, abs=0.005)
+
+
+def test_p_gain_proposal_is_stable():
+    """The proposed P gain is below the maximum stable gain of the model with the D gain."""
+    from eftcli.design.stability import LinearModel, max_p_gain_roots
+    from eftcli.posttest.diagnose import _p_gain_finding
+    from eftcli.posttest.spectra import HighFrequencyLine
+
+    cfg = pc.cfg()
+    lin = LinearModel.from_config(cfg).with_d_gain(cfg.require("controller.d_gain"))
+    g_max = max_p_gain_roots(lin)
+    assert g_max == pytest.approx(0.874, abs=0.002)  # README: the limit with G_d = 0.2 ms
+    line = HighFrequencyLine(True, 40, 90, 70.5, 0.001, 0.1, 0.2, 0.4, 5000.0, 0.1)
+    f = _p_gain_finding(line, 1.0, g_max, 70.8)
+    assert f is not None and f.proposed < g_max and f.current == 1.0
+    # a line without the gain above the limit, and not sustained: no finding
+    weak = HighFrequencyLine(True, 40, 90, 65.0, 0.01, 0.0, 0.01, 0.02, 50.0, 0.1)
+    assert _p_gain_finding(weak, 0.8059, g_max, 65.7) is None
