@@ -109,16 +109,24 @@ def write_table(path: Path, changes: dict) -> Path:
     return path
 
 
-def ours(name: str, folder: Path, noise: float = 0.01, rate: float = 200.0, seed: int = 5) -> Case:
-    """The case made by our simulator (eft test synth), in ``folder``."""
+def ours(
+    name: str,
+    folder: Path,
+    noise: float = 0.01,
+    rate: float = 200.0,
+    seed: int = 5,
+    sweep: tuple[float, float, float] = (0.5, 5.0, 16.0),
+) -> Case:
+    """The case made by our simulator (eft test synth), in ``folder``; ``sweep`` is
+    (amplitude kip, f_max Hz, duration s)."""
     from eftcli.flowtable import read_flow_table
     from eftcli.posttest.synth import shakedown_test, test_file_text
     from eftcli.simulate.synth import write_synth_csv
 
     changes, expected = CASES[name]
     folder.mkdir(parents=True, exist_ok=True)
-    cmd_path = folder / "sweep.txt"
-    cmd = write_sweep(cmd_path)
+    cmd_path = folder / "sweep_{:g}_{:g}_{:g}.txt".format(*sweep)
+    cmd = write_sweep(cmd_path, *sweep)
     table = write_table(folder / f"{name}_table.csv", changes)
     config = write_config(folder / f"{name}_system.toml", changes)
     sr = shakedown_test(
@@ -139,15 +147,21 @@ def ours(name: str, folder: Path, noise: float = 0.01, rate: float = 200.0, seed
     return Case(csv, tf, cmd_path, config, table, sr.truth, expected)
 
 
-def reference(name: str, folder: Path, noise: float = 0.01, shift: int = 2) -> Case:
+def reference(
+    name: str,
+    folder: Path,
+    noise: float = 0.01,
+    shift: int = 2,
+    sweep: tuple[float, float, float] = (0.5, 5.0, 16.0),
+) -> Case:
     """The case made by the independent reference simulator: volts, polarity as recorded
     (force and velocity reversed), offsets, noise, the record ``shift`` samples late."""
     from reference_eft import Dsp, Plant, Recorder, mapping_toml, run_reference
 
     changes, expected = CASES[name]
     folder.mkdir(parents=True, exist_ok=True)
-    cmd_path = folder / "sweep.txt"
-    cmd = write_sweep(cmd_path)
+    cmd_path = folder / "sweep_{:g}_{:g}_{:g}.txt".format(*sweep)
+    cmd = write_sweep(cmd_path, *sweep)
     table = write_table(folder / f"{name}_table.csv", changes)
     config = write_config(folder / f"{name}_system.toml", changes)
     f = flow()

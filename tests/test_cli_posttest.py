@@ -87,8 +87,52 @@ def test_synth_writes_three_files_and_refuses_to_overwrite(lab):
 
 
 def test_diagnose_acceptance_interface(lab, tmp_path):
-    """The acceptance call (channels by default name) with the delay as run from the test file."""
+    """The acceptance call: channels by their default names, the system file as run (the DSP
+    was compiled from it with T_d = 3 ms)."""
+    run_cfg = tmp_path / "as_run.toml"
+    run_cfg.write_text(pc.SYSTEM.read_text().replace("delay = 0.0052 ", "delay = 0.003  "))
     out = tmp_path / "diag.json"
+    args = [
+        "--command",
+        str(lab / "sweep.txt"),
+        "--config",
+        str(run_cfg),
+        "--flow",
+        str(lab / "flow.csv"),
+    ]
+    r = runner.invoke(
+        app, ["diagnose", str(lab / "shake.csv"), *args, "--out", str(out), "--no-progress"]
+    )
+    assert r.exit_code == 0, r.output
+    d = json.loads(out.read_text())
+    f = d["findings"]
+    assert [x["cause"] for x in f] == ["delay_undercompensated"]
+    assert {"cause", "parameter", "current", "proposed", "evidence"} <= set(f[0])
+    assert f[0]["parameter"] == "servovalve.delay" and f[0]["current"] == 0.003
+    for key in ("flow_scale", "servovalve_delay_ms", "constant_leakage", "command_factor"):
+        assert isinstance(d["fitted"][key], float)
+    assert d["fitted"]["servovalve_delay_ms"] == pytest.approx(5.2, abs=0.5)
+    # the proposed system file beside the old one, never over it; the diff printed
+    import tomllib
+
+    new = tmp_path / "as_run.proposed.toml"
+    assert d["proposed_files"] == {"system": str(new)}
+    assert "delay = 0.003 " in run_cfg.read_text()
+    proposed = tomllib.loads(new.read_text())["servovalve"]["delay"]
+    assert proposed == pytest.approx(0.0052, abs=0.0005)
+    assert f"+delay = {proposed:g}" in r.output and "simulated ratio near f_n" in r.output
+    # a second run refuses to overwrite the proposal without --force, before any work
+    r2 = runner.invoke(
+        app, ["diagnose", str(lab / "shake.csv"), *args, "--out", str(tmp_path / "d2.json")]
+    )
+    assert r2.exit_code == 2 and "as_run.proposed.toml: output exists" in r2.output
+    assert not (tmp_path / "d2.json").exists()
+
+
+def test_diagnose_with_the_delay_of_the_test_file(lab, tmp_path):
+    """The system file says 5.2 ms, the test file that the DSP compensated 3 ms: the
+    system file is right, so nothing is written; the evidence says to export the header."""
+    out = tmp_path / "d.json"
     r = runner.invoke(
         app,
         [
@@ -108,46 +152,10 @@ def test_diagnose_acceptance_interface(lab, tmp_path):
     )
     assert r.exit_code == 0, r.output
     d = json.loads(out.read_text())
-    f = d["findings"]
-    assert [x["cause"] for x in f] == ["delay_undercompensated"]
-    assert {"cause", "parameter", "current", "proposed", "evidence"} <= set(f[0])
-    assert f[0]["parameter"] == "servovalve.delay" and f[0]["current"] == 0.003
-    for key in ("flow_scale", "servovalve_delay_ms", "constant_leakage", "command_factor"):
-        assert isinstance(d["fitted"][key], float)
-    assert d["fitted"]["servovalve_delay_ms"] == pytest.approx(5.2, abs=0.5)
-    # the proposed system file beside (here: in --proposed-dir), never over the old one
-    new = tmp_path / "system.proposed.toml"
-    assert new.is_file() and d["proposed_files"] == {"system": str(new)}
-    assert (lab / "system.toml").read_text() == pc.SYSTEM.read_text()
-    import tomllib
-
-    proposed = tomllib.loads(new.read_text())["servovalve"]["delay"]
-    assert proposed == pytest.approx(0.0052, abs=0.0005)
-    assert f"+delay = {proposed:g}" in r.output and "simulated ratio near f_n" in r.output
-    # a second run refuses to overwrite the proposal without --force, before any work
-    r2 = runner.invoke(
-        app,
-        [
-            "diagnose",
-            str(lab / "shake.csv"),
-            *_base(lab),
-            "--test-file",
-            str(lab / "shake.toml"),
-            "--proposed-dir",
-            str(tmp_path),
-            "--out",
-            str(tmp_path / "d2.json"),
-            "--no-progress",
-        ],
-    )
-    assert r2.exit_code == 2 and "system.proposed.toml: output exists" in r2.output
-    assert not (tmp_path / "d2.json").exists()
-
-
-def test_diagnose_without_findings_writes_no_proposal(lab, tmp_path):
-    """The same test diagnosed with --delay 0.003 as run is fine for the 3 ms... no: the
-    DSP compensated 3 ms, so a correct set-up is the valve's delay as run."""
-    out = tmp_path / "ok.json"
+    assert [x["cause"] for x in d["findings"]] == ["delay_undercompensated"]
+    assert "eft export header" in d["findings"][0]["evidence"]
+    assert d["proposed_files"] == {} and sorted(p.name for p in tmp_path.iterdir()) == ["d.json"]
+    # told (wrongly) that the DSP compensated 5.2 ms, the fit puts the valve at 7.4 ms
     r = runner.invoke(
         app,
         [
@@ -159,17 +167,13 @@ def test_diagnose_without_findings_writes_no_proposal(lab, tmp_path):
             "--proposed-dir",
             str(tmp_path),
             "--out",
-            str(out),
+            str(tmp_path / "w.json"),
             "--no-progress",
-            "--workers",
-            "1",
         ],
     )
-    # told (wrongly) that the DSP compensated 5.2 ms, the fit puts the valve at 7.4 ms
     assert r.exit_code == 0, r.output
-    d = json.loads(out.read_text())
-    assert [x["cause"] for x in d["findings"]] == ["delay_undercompensated"]
-    assert d["fitted"]["servovalve_delay_ms"] == pytest.approx(5.2 + 5.2 - 3.0, abs=0.5)
+    w = json.loads((tmp_path / "w.json").read_text())
+    assert w["fitted"]["servovalve_delay_ms"] == pytest.approx(5.2 + 5.2 - 3.0, abs=0.5)
 
 
 def test_evaluate_acceptance_interface_and_figures(lab, tmp_path):
@@ -204,8 +208,11 @@ def test_evaluate_acceptance_interface_and_figures(lab, tmp_path):
     assert d["lag_s"] == pytest.approx(1.0, abs=0.001)  # eft test synth: 1 s of quiet start
     for name in ("ev_tracking.png", "ev_response.png", "ev_force_velocity.png"):
         assert (tmp_path / name).stat().st_size > 5000
-    # --strict: a failed verdict is exit code 1 (the 3-ms test's ratio near f_n is fine, its peak
-    # displacement is not within 10 % of the expected: check the verdict the JSON states)
+    # the 3-ms test's ratio peaks at 1.17 before f_n (Fig. 6.40): the verdict fails, and
+    # --strict makes that exit code 1
+    assert d["verdict"] == "fail"
+    bins = {c["name"]: c for c in d["checks"]}
+    assert bins["largest 0.1-Hz ratio near f_n"]["ok"] is False
     r = runner.invoke(
         app,
         [
@@ -215,9 +222,10 @@ def test_evaluate_acceptance_interface_and_figures(lab, tmp_path):
             "--test-file",
             str(lab / "shake.toml"),
             "--strict",
+            "--no-simulation",
         ],
     )
-    assert r.exit_code == (0 if d["verdict"] == "pass" else 1)
+    assert r.exit_code == 1
 
 
 def test_import_and_evaluate_a_stored_test(lab, tmp_path):

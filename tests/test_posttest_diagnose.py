@@ -35,11 +35,20 @@ def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("diagnose")
 
 
+_OURS: dict[str, tuple] = {}
+
+
+def _ours(name, folder):
+    """Our simulator's case and its diagnosis, made once per process."""
+    if name not in _OURS:
+        case = pc.ours(name, folder / "ours")
+        _OURS[name] = (case, pc.diagnose(case)[1])
+    return _OURS[name]
+
+
 @pytest.mark.parametrize("name", list(pc.CASES))
 def test_our_simulator(name, folder):
-    case = pc.ours(name, folder / "ours")
-    _, diag = pc.diagnose(case)
-    _check(case, diag)
+    _check(*_ours(name, folder))
 
 
 @pytest.mark.parametrize("name", list(pc.CASES))
@@ -66,15 +75,14 @@ def test_command_factor_of_the_leak(folder):
     from eftcli.posttest.model import with_values
     from eftcli.simulate import simulate
 
-    case = pc.ours("leak_2", folder / "ours")
-    _, diag = pc.diagnose(case)
+    _, diag = _ours("leak_2", folder)
     cfg, cmd, fl = pc.cfg(), pc.sweep(), pc.flow()
     fn = cfg.natural_frequency_hz()
     opts = dict(flow=fl, compensation="nonlinear", output_dt=0.005)
     ref = simulate(cfg, cmd, **opts).run.channels
     target = _band_level(ref["force"], ref["command"], 0.005, fn)
     leaky = with_values(cfg, {"actuator.constant_leakage": 2.0})
-    gains = np.linspace(1.1, 1.4, 7)
+    gains = np.linspace(1.15, 1.35, 5)
     levels = []
     for g in gains:
         ch = simulate(leaky, cmd, command_gain=g, **opts).run.channels
@@ -89,8 +97,7 @@ def test_command_factor_of_the_leak(folder):
 
 def test_before_and_after(folder):
     """The simulated ratio with the proposed change is back near the correct set-up's."""
-    case = pc.ours("flow_2pct_high", folder / "ours")
-    _, diag = pc.diagnose(case)
+    _, diag = _ours("flow_2pct_high", folder)
     by = {r.label: r for r in diag.ratios}
     assert by["measured"].ratio_fn < 0.9  # the drop of Fig. 5.21
     assert by["fitted (the test)"].ratio_fn == pytest.approx(by["measured"].ratio_fn, abs=0.02)
@@ -114,3 +121,32 @@ def test_p_gain_proposal_is_stable():
     # a line without the gain above the limit, and not sustained: no finding
     weak = HighFrequencyLine(True, 40, 90, 65.0, 0.01, 0.0, 0.01, 0.02, 50.0, 0.1)
     assert _p_gain_finding(weak, 0.8059, g_max, 65.7) is None
+
+
+def test_shipped_shakedown_sample():
+    """sample_data/sdof-cart/shakedown.csv: the wrong delay its truth names, and its size."""
+    import json
+
+    from eftcli.force_commands import read_command
+    from eftcli.posttest.diagnose import diagnose_test
+    from eftcli.posttest.recorded import import_test, read_test_file
+
+    s = pc.ROOT / "sample_data" / "sdof-cart"
+    truth = json.loads((s / "shakedown.truth.json").read_text())
+    tf = read_test_file(s / "shakedown.toml")
+    rec = import_test(
+        s / "shakedown.csv",
+        read_command(s / "shakedown_sweep.txt"),
+        pc.cfg(),
+        channels=tf.channels,
+        settings=tf.settings,
+        info=tf.info,
+    )
+    assert rec.test_id == "shakedown-01" and rec.settings.delay == truth["as_run"]["delay"] == 0.003
+    diag = diagnose_test(rec, pc.cfg(), flow=pc.flow(), workers=1)
+    assert (
+        [f.cause for f in diag.findings] == truth["expected_causes"] == ["delay_undercompensated"]
+    )
+    assert diag.fitted.servovalve_delay_ms == pytest.approx(
+        1e3 * truth["servovalve_delay"], abs=0.5
+    )

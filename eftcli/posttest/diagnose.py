@@ -578,9 +578,23 @@ def diagnose_test(
                 after_theta[0] = 1.0  # the new table is the real flow
             f_delay = _delay_finding(fitted, meas_sum, delay0, real_delay)
             if f_delay is not None:
-                findings.append(f_delay)
-                changes["servovalve.delay"] = real_delay
                 after_theta[1] = t_plant
+                file_delay = cfg.require("servovalve.delay")
+                if (
+                    settings.delay is not None
+                    and abs(file_delay - real_delay) <= DELAY_TOLERANCE.value
+                ):
+                    # the system file is right; the DSP was compiled with another delay
+                    f_delay = replace(
+                        f_delay,
+                        evidence=f_delay.evidence
+                        + f"; the system file's [servovalve] delay ({1e3 * file_delay:.3g} ms) "
+                        "agrees with the valve: export the DSP header from it again "
+                        "(eft export header)",
+                    )
+                else:
+                    changes["servovalve.delay"] = real_delay
+                findings.append(f_delay)
         if not masked:
             f_leak = _leak_finding(fitted, meas_sum, model_sum, leak0)
             if f_leak is not None:

@@ -29,6 +29,9 @@ from .spectra import RatioCurve, phase_in_band, ratio_curve
 
 #: Spool openings at or beyond this fraction count as saturated (the end stops, Eq. 3.7).
 SATURATION = 0.99
+#: Half-width of the band around f_n whose 0.1-Hz ratios the verdict bounds too (a spike,
+#: a drop, or the peak and valley of a wrong delay, Figs. 5.21, 5.24), fraction of f_n.
+NEAR_FN = 0.3
 #: Low-frequency band of the tracking ratio, Hz (the band of ``eft simulate``).
 LOW_BAND = (0.2, 0.6)
 #: The tail after the command must last this long to judge the oscillation left, s.
@@ -365,6 +368,23 @@ def evaluate_test(
             source="[evaluation] ratio_fn_min, ratio_fn_max",
         )
     ]
+    near = curve.selected((1 - NEAR_FN) * fn, (1 + NEAR_FN) * fn)
+    if np.any(near):
+        for name, value in (
+            ("smallest 0.1-Hz ratio near f_n", float(np.min(curve.ratio[near]))),
+            ("largest 0.1-Hz ratio near f_n", float(np.max(curve.ratio[near]))),
+        ):
+            checks.append(
+                Check(
+                    name=name,
+                    value=value,
+                    low=lo,
+                    high=hi,
+                    unit="-",
+                    ok=bool(lo <= value <= hi),
+                    source="[evaluation] ratio_fn_min, ratio_fn_max (Figs. 5.21, 5.24)",
+                )
+            )
     if disp.peak_measured is not None and disp.peak_expected:
         dev = disp.peak_measured / disp.peak_expected - 1.0
         checks.append(
