@@ -26,11 +26,9 @@ import posttest_cases as pc  # noqa: E402
 
 
 def _band_level(force, command, dt, fn):
-    from eftcli.posttest.spectra import ratio_curve
+    from eftcli.posttest.spectra import band_level, ratio_curve
 
-    c = ratio_curve(force, command, dt)
-    sel = c.selected(0.3, 10.0) & (np.abs(c.frequency / fn - 1.0) > 0.2)
-    return float(np.sum(c.content[sel] * np.log(c.ratio[sel])) / np.sum(c.content[sel]))
+    return band_level(ratio_curve(force, command, dt), fn)
 
 
 def leak_factor(amplitude: float) -> float:

@@ -109,6 +109,17 @@ def write_table(path: Path, changes: dict) -> Path:
     return path
 
 
+def _lab(name: str, folder: Path, sweep: tuple[float, float, float]):
+    """The files the lab ran a case with: the sweep, the flow table, the system file."""
+    changes, expected = CASES[name]
+    folder.mkdir(parents=True, exist_ok=True)
+    cmd_path = folder / "sweep_{:g}_{:g}_{:g}.txt".format(*sweep)
+    cmd = write_sweep(cmd_path, *sweep)
+    table = write_table(folder / f"{name}_table.csv", changes)
+    config = write_config(folder / f"{name}_system.toml", changes)
+    return changes, expected, cmd_path, cmd, table, config
+
+
 def ours(
     name: str,
     folder: Path,
@@ -123,12 +134,7 @@ def ours(
     from eftcli.posttest.synth import shakedown_test, test_file_text
     from eftcli.simulate.synth import write_synth_csv
 
-    changes, expected = CASES[name]
-    folder.mkdir(parents=True, exist_ok=True)
-    cmd_path = folder / "sweep_{:g}_{:g}_{:g}.txt".format(*sweep)
-    cmd = write_sweep(cmd_path, *sweep)
-    table = write_table(folder / f"{name}_table.csv", changes)
-    config = write_config(folder / f"{name}_system.toml", changes)
+    changes, expected, cmd_path, cmd, table, config = _lab(name, folder, sweep)
     sr = shakedown_test(
         run_cfg(changes),
         cmd,
@@ -158,12 +164,7 @@ def reference(
     (force and velocity reversed), offsets, noise, the record ``shift`` samples late."""
     from reference_eft import Dsp, Plant, Recorder, mapping_toml, run_reference
 
-    changes, expected = CASES[name]
-    folder.mkdir(parents=True, exist_ok=True)
-    cmd_path = folder / "sweep_{:g}_{:g}_{:g}.txt".format(*sweep)
-    cmd = write_sweep(cmd_path, *sweep)
-    table = write_table(folder / f"{name}_table.csv", changes)
-    config = write_config(folder / f"{name}_system.toml", changes)
+    changes, expected, cmd_path, cmd, table, config = _lab(name, folder, sweep)
     f = flow()
     plant = Plant.table_4_1(
         f.spool,

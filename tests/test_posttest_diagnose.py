@@ -61,11 +61,9 @@ def test_reference_simulator(name, folder):
 
 
 def _band_level(force, command, dt, fn):
-    from eftcli.posttest.spectra import ratio_curve
+    from eftcli.posttest.spectra import band_level, ratio_curve
 
-    c = ratio_curve(force, command, dt)
-    sel = c.selected(0.3, 10.0) & (np.abs(c.frequency / fn - 1.0) > 0.2)
-    return float(np.sum(c.content[sel] * np.log(c.ratio[sel])) / np.sum(c.content[sel]))
+    return band_level(ratio_curve(force, command, dt), fn)
 
 
 def test_command_factor_of_the_leak(folder):

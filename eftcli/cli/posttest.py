@@ -140,67 +140,59 @@ def _mapping(test_file, channel, volts, polarity, scale, not_recorded):
     )
 
 
-def _settings(test_file, compensation, level, delay, command_gain):
+def _settings(base, compensation, level, delay, command_gain):
+    """The settings as run: ``base`` (a test file's or a stored test's) with the options over it."""
     from dataclasses import replace
 
     from ..posttest.recorded import TestSettings
 
-    s = test_file.settings if test_file is not None else TestSettings()
-    changes: dict[str, Any] = {}
-    if compensation is not None:
-        changes["compensation"] = compensation
-    if level is not None:
-        changes["level"] = level
-    if delay is not None:
-        changes["delay"] = delay
-    if command_gain is not None:
-        changes["command_gain"] = command_gain
+    s = base if base is not None else TestSettings()
+    changes = {
+        k: v
+        for k, v in (
+            ("compensation", compensation),
+            ("level", level),
+            ("delay", delay),
+            ("command_gain", command_gain),
+        )
+        if v is not None
+    }
     return replace(s, **changes) if changes else s
 
 
-def _load(
-    test: Path,
-    command: Path,
-    config: Path,
-    test_file: Path | None,
-    channel,
-    volts,
-    polarity,
-    scale,
-    not_recorded,
-    time,
-    test_id,
-    compensation=None,
-    level=None,
-    delay=None,
-    command_gain=None,
-    require=None,
-):
-    """(cfg, RecordedTest): a recorded file imported, or a test stored in a campaign file."""
+def _load(params: dict[str, Any]):
+    """(cfg, RecordedTest) from a command's parameters (its ``locals()``: ``test``,
+    ``command``, ``config`` and the mapping and as-run options defined above): a recorded
+    file imported, or a test stored in a campaign file."""
     from dataclasses import replace
 
     from ..config import load_system
     from ..force_commands import read_command
-    from ..posttest.recorded import TEST_ROLES, import_test, load_test, read_test_file
+    from ..posttest.recorded import TEST_ROLES, TestInfo, import_test, load_test, read_test_file
 
-    cfg = load_system(config)
-    cmd = read_command(command)
+    p = dict(params)
+    test, test_id = p["test"], p.get("test_id")
+    as_run = [p.get(k) for k in ("compensation", "level", "delay", "command_gain")]
+    cfg = load_system(p["config"])
+    cmd = read_command(p["command"])
     if _is_campaign(test):
         if not test_id:
             from ..errors import OptionError
 
             raise OptionError(f"{test} is a campaign file: name the test with --test-id")
         rec = load_test(test, test_id, cmd)
-        settings = _settings(None, compensation, level, delay, command_gain)
-        if any(v is not None for v in (compensation, level, delay, command_gain)):
-            rec = replace(rec, settings=settings)
-        return cfg, rec
-    tf = read_test_file(test_file) if test_file is not None else None
-    chmap = _mapping(tf, channel, volts, polarity, scale, not_recorded)
+        return cfg, replace(rec, settings=_settings(rec.settings, *as_run))
+    tf = read_test_file(p["test_file"]) if p.get("test_file") is not None else None
+    chmap = _mapping(
+        tf,
+        p.get("channel"),
+        p.get("volts"),
+        p.get("polarity"),
+        p.get("scale"),
+        p.get("not_recorded"),
+    )
     info = tf.info if tf is not None else None
     if test_id:
-        from ..posttest.recorded import TestInfo
-
         info = replace(info or TestInfo(), test_id=test_id)
     rec = import_test(
         test,
@@ -208,9 +200,9 @@ def _load(
         cfg,
         channels=chmap,
         info=info,
-        settings=_settings(tf, compensation, level, delay, command_gain),
-        require=TEST_ROLES if require is None else require,
-        time=time or (tf.time if tf is not None else "time"),
+        settings=_settings(tf.settings if tf is not None else None, *as_run),
+        require=TEST_ROLES,
+        time=p.get("time") or (tf.time if tf is not None else "time"),
     )
     return cfg, rec
 
@@ -272,19 +264,7 @@ def import_test(
     check_outputs(force, out)
     if not store.resolve().parent.is_dir():
         raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
-    _, rec = _load(
-        test,
-        command,
-        config,
-        test_file,
-        channel,
-        volts,
-        polarity,
-        scale,
-        not_recorded,
-        time,
-        test_id,
-    )
+    _, rec = _load(locals())
     _show_import(rec)
     write_result(out, rec.metadata(), force)
     where = store_test(
@@ -435,23 +415,7 @@ def evaluate(
 
     plots = _plot_paths(plot, ("tracking", "response", "force_velocity"))
     check_outputs(force, out, *plots)
-    cfg, rec = _load(
-        test,
-        command,
-        config,
-        test_file,
-        channel,
-        volts,
-        polarity,
-        scale,
-        not_recorded,
-        time,
-        test_id,
-        compensation,
-        level,
-        delay,
-        command_gain,
-    )
+    cfg, rec = _load(locals())
     curve = read_flow_table(flow) if flow is not None else None
     ev = evaluate_test(rec, cfg, flow=curve, simulate_test=not no_simulation)
     d = ev.to_dict()
@@ -612,23 +576,7 @@ def diagnose(
     new_config = proposed_path(config, proposed_dir)
     new_flow = proposed_path(flow, proposed_dir) if flow is not None else None
     check_outputs(force, out, plot, new_config, new_flow)
-    cfg, rec = _load(
-        test,
-        command,
-        config,
-        test_file,
-        channel,
-        volts,
-        polarity,
-        scale,
-        not_recorded,
-        time,
-        test_id,
-        compensation,
-        level,
-        delay,
-        command_gain,
-    )
+    cfg, rec = _load(locals())
     curve = read_flow_table(flow) if flow is not None else None
     with _progress_bar(progress) as tick:
         dg = diagnose_test(rec, cfg, flow=curve, workers=workers, progress=tick)
@@ -661,6 +609,7 @@ class _progress_bar:
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
+        # no refresh thread: the simulations' worker processes are forked while it runs
         self.bar = Progress(
             "simulations",
             BarColumn(),
@@ -668,12 +617,14 @@ class _progress_bar:
             TimeElapsedColumn(),
             console=Console(stderr=True),
             transient=True,
+            auto_refresh=False,
         )
         self.bar.start()
         self.task = self.bar.add_task("fit", total=None)
 
         def tick(done: int, total: int) -> None:
             self.bar.update(self.task, completed=done, total=total)
+            self.bar.refresh()
 
         return tick
 
@@ -877,7 +828,7 @@ def actuator_effect(
             actuator_figure(res, f"{test.name}: actuator attached, zero command"), plot, force
         )
         note(f"figure {plot}")
-    record_step(store, "test/actuator-effect", d, res.units(), [test, config, test_file])
+    record_step(store, f"actuator-effect/{test.stem}", d, res.units(), [test, config, test_file])
 
 
 # -- eft compare -----------------------------------------------------------------------------

@@ -90,7 +90,14 @@ from ..limits import (
 from ..results import Result, quantity
 from .model import Job, Progress, Simulated, SimulationPool, as_run_options, plant_delay
 from .recorded import RecordedTest
-from .spectra import HighFrequencyLine, RatioCurve, band_rms, high_frequency_line, ratio_curve
+from .spectra import (
+    HighFrequencyLine,
+    RatioCurve,
+    band_level,
+    band_rms,
+    high_frequency_line,
+    ratio_curve,
+)
 
 CAUSES = (
     "p_gain_too_high",
@@ -117,6 +124,8 @@ STEPS = (0.004, 0.0003, 0.3)
 BOUNDS = ((0.8, 1.08), (0.0005, 0.015), (0.0, 10.0))
 #: Largest change of a parameter in one iteration.
 MAX_STEP = (0.02, 0.0015, 1.5)
+#: The command factor matches the force level across the band outside f_n +- this fraction.
+LEVEL_EXCLUDE = 0.2
 #: Half-width of the band around f_n whose misfit is compared with the rest, fraction of f_n.
 NEAR_FN = 0.15
 #: Close to an instability at f_n (Section 5.6.2) the simulator cannot reproduce the noise-
@@ -492,16 +501,12 @@ def diagnose_test(
             except np.linalg.LinAlgError:
                 unc[free] = math.nan
         # the command factor that offsets the fitted leak (secant on the band level)
-        off_fn = sel & (
-            (measured.frequency < (1 - 0.2) * fn) | (measured.frequency > (1 + 0.2) * fn)
-        )
+        off_fn = sel & (np.abs(measured.frequency / fn - 1.0) > LEVEL_EXCLUDE)
         command_factor = 1.0
         fitted_curve = ratio_curve(best_sim.force, u, dt)
 
         def level_of(sim: Simulated) -> float:
-            c = ratio_curve(sim.force, u, dt)
-            w = measured.content[off_fn]
-            return float(np.sum(w * np.log(c.ratio[off_fn])) / np.sum(w))
+            return band_level(ratio_curve(sim.force, u, dt), fn, FIT_BAND[1], LEVEL_EXCLUDE)
 
         if theta[2] - leak0 > 0.05 and np.any(off_fn):
             target_theta = theta.copy()

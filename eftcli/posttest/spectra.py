@@ -75,6 +75,15 @@ def ratio_curve(
     return RatioCurve((np.arange(nb) + 0.5) * width, ratio, den / peak)
 
 
+def band_level(curve: RatioCurve, fn: float, f_max: float = 10.0, exclude: float = 0.2) -> float:
+    """Force level across the band: the mean log ratio over the bins with command content
+    from 0.3 Hz to ``f_max`` Hz outside f_n +- ``exclude`` f_n, weighted by the content (the
+    level a constant leakage lowers, Fig. 7.3), -."""
+    sel = curve.selected(0.3, f_max) & (np.abs(curve.frequency / fn - 1.0) > exclude)
+    w = curve.content[sel]
+    return float(np.sum(w * np.log(curve.ratio[sel])) / np.sum(w)) if np.any(sel) else math.nan
+
+
 def phase_in_band(
     force: np.ndarray, command: np.ndarray, dt: float, f_lo: float, f_hi: float
 ) -> float:
@@ -251,6 +260,7 @@ def high_frequency_line(
 
 __all__ = [
     "BIN_WIDTH",
+    "band_level",
     "band_limited",
     "band_rms",
     "welch",
