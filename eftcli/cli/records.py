@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from ..limits import MAX_COMMAND_DURATION, MAX_PEAK_SHORTFALL
 from .common import FORCE, PLOT, note, print_table, warn
 
 
@@ -136,6 +137,12 @@ def make_command(
         "--window",
         help="'arias': the 5-95% Arias-intensity segment instead of --start/--end.",
     ),
+    allow_unusual: bool = typer.Option(
+        False,
+        "--allow-unusual",
+        help="Accept a scale above 100, a PGA above 2 g, a weight above 1000 kip and (with "
+        "--config) a peak force beyond the actuator capacity; refused otherwise.",
+    ),
     plot: Path | None = PLOT,
     force: bool = FORCE,
 ) -> None:
@@ -153,6 +160,7 @@ def make_command(
         for n, v in (("--weight", weight), ("--mass", mass), ("--config", config))
         if v is not None
     ]
+    cfg = None
     if len(given) != 1:
         raise OptionError("give exactly one of --weight (kip), --mass (kip*s^2/in) or --config")
     if weight is not None:
@@ -164,7 +172,8 @@ def make_command(
     else:
         from ..config import load_system
 
-        m = load_system(config).require("structure.mass", "make-command")  # type: ignore[arg-type]
+        cfg = load_system(config)  # type: ignore[arg-type]
+        m = cfg.require("structure.mass", "make-command")
     from ..records import component_names, read_records, select_component
     from ..records.processing import prepare
 
@@ -211,6 +220,8 @@ def make_command(
             plot if name is None else None,
             force,
             record,
+            allow_unusual=allow_unusual,
+            cfg=cfg,
         )
 
 
@@ -261,8 +272,12 @@ def _make_one(
     plot,
     force,
     record,
+    *,
+    allow_unusual=False,
+    cfg=None,
 ):  # noqa: PLR0913
-    """Make, write and summarise one command (the shared body of make-command)."""
+    """Make, write and summarise one command (the shared body of make-command); with ``cfg``
+    (``--config``) the peak force is checked against the actuator's reach."""
     from ..errors import OptionError
     from ..force_commands import make_command as build
     from ..force_commands import write_command
@@ -307,6 +322,7 @@ def _make_one(
         dt=dt,
         taper=taper,
         max_force=max_force,
+        allow_unusual=allow_unusual,
     )
     note_line = res.note()
     if search is not None:
@@ -314,8 +330,9 @@ def _make_one(
             f"; --pga max: {safety:g} x the largest scale passing eft check {search.scale:.6g}"
             f" (binding: {search.binding_limit})"
         )
-    write_command(out, res.trace, note_line, overwrite=force)
     peak, t_peak = res.trace.peak()
+    reach = "" if cfg is None else _actuator_reach(cfg, abs(peak), allow_unusual)
+    write_command(out, res.trace, note_line, overwrite=force)
     print_table(
         f"Effective-force command {out}",
         [
@@ -337,19 +354,23 @@ def _make_one(
             f"{search.binding_limit}, {search.evaluations} checks) x safety {safety:g} = {res.scale:.6g}"
         )
     ratio = rec.dt / dt
-    if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0):
-        import numpy as np
-
-        seg = (rec.times() >= res.start - 1e-9) & (rec.times() <= res.end + 1e-9)
-        rec_peak = float(np.max(np.abs(rec.samples[seg]))) if seg.any() else 0.0
-        cmd_peak = abs(res.trace.peak()[0]) / (m * res.scale) if res.scale > 0 else 0.0
-        if rec_peak > 0 and cmd_peak < rec_peak * (1 - 1e-3) and res.taper_peak_loss <= 1e-3:
-            warn(
-                f"the record step {rec.dt:g} s is not a multiple of --dt {dt:g} s: the record's peak "
-                f"falls between output samples ({100 * (1 - cmd_peak / rec_peak):.2f}% lower on the grid); "
-                "choose a --dt that divides the record step"
-            )
-    if res.taper_peak_loss > 1e-3:
+    lossy = MAX_PEAK_SHORTFALL.value
+    if (
+        abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0)
+        and res.peak_shortfall > lossy
+        and res.taper_peak_loss <= lossy
+    ):
+        what = (
+            "the scale makes up for it"
+            if pga_value is not None
+            else "the test plays a weaker record than scaled"
+        )
+        warn(
+            f"the record step {rec.dt:g} s is not a multiple of --dt {dt:g} s: the record's peak "
+            f"falls between output samples ({100 * res.peak_shortfall:.2f}% lower on the grid; "
+            f"{what}); choose a --dt that divides the record step"
+        )
+    if res.taper_peak_loss > lossy:
         what = (
             "the command was scaled to reach the target anyway"
             if pga_value is not None
@@ -358,6 +379,13 @@ def _make_one(
         warn(
             f"the taper lowers the segment's strongest sample by {100 * res.taper_peak_loss:.1f}%: "
             f"{what}; start the segment earlier or shorten --taper to keep the record's peak intact"
+        )
+    if reach:
+        warn(reach)
+    if res.trace.duration > MAX_COMMAND_DURATION.value:
+        warn(
+            f"the command lasts {res.trace.duration:.4g} s: longer than any earthquake's strong "
+            "motion; check the record's time step (--record-dt) and the segment (--start/--end)"
         )
     for end_name, tapered in (("start", res.tapered_start), ("end", res.tapered_end)):
         if tapered:
@@ -369,6 +397,30 @@ def _make_one(
 
         plot_command(res.trace, plot, title=f"P_eff = -m a_g from {record.name}", overwrite=force)
         note(f"figure {plot}")
+
+
+def _actuator_reach(cfg, peak: float, allow_unusual: bool) -> str:
+    """Refuse (unless ``allow_unusual``) a peak force beyond the actuator capacity; return a
+    warning when it exceeds the half capacity of Appendix 3 (``eft check`` will fail)."""
+    from ..design.compensation import capacities
+    from ..errors import OptionError
+    from ..limits import FORCE_FRACTION
+
+    if not (cfg.has("actuator.area") and cfg.has("hydraulics.supply_pressure")):
+        return ""
+    caps = capacities(cfg, "the actuator's reach (make-command)")
+    if peak > caps.actuator_capacity and not allow_unusual:
+        raise OptionError(
+            f"peak effective force {peak:.4g} kip is beyond the actuator capacity "
+            f"{caps.actuator_capacity:.4g} kip of {cfg.source}: the weight or the scale is "
+            "wrong, or the test cannot be run (give --allow-unusual to write it anyway)"
+        )
+    if peak > caps.max_force:
+        return (
+            f"peak effective force {peak:.4g} kip exceeds {100 * FORCE_FRACTION.value:.0f}% of "
+            f"the actuator capacity ({caps.max_force:.4g} kip, Appendix 3): eft check will fail"
+        )
+    return ""
 
 
 def make_sweep(
@@ -464,6 +516,20 @@ def show(
     for name, v in (("starts", s[0]), ("ends", s[-1])):
         if abs(v) > MAX_END_FORCE.value:
             warn(f"the command {name} at {v:.6g} kip, not zero: the actuator would see a step")
+    from ..force_commands import command_content
+
+    content = command_content(trace)
+    print_table(
+        "Rate and content (eft check limits)",
+        [
+            ("largest rate of change", content.max_rate, "kip/s"),
+            ("rate a 0-20 Hz command can reach", content.rate_limit, "kip/s"),
+            (f"energy above {content.band:g} Hz", 100 * content.energy_above_band, "%"),
+        ],
+    )
+    for message in (content.jump_warning(str(file)), content.band_warning(str(file))):
+        if message:
+            warn(message)
     if plot is not None:
         from ..plots.records import plot_command
 
