@@ -7,9 +7,9 @@ constant leakage of 2 in^3/s - and a correct set-up, each made by our simulator
 (:func:`eftcli.posttest.synth.shakedown_test`) and by the independent reference simulator
 (``reference_eft.py``: volts, polarity, offsets, misalignment).
 
-The sweep of the tests runs 0-5 Hz over 16 s: the same rate (0.3125 Hz/s) as the 32-s
-0-10 Hz sweep of the thesis, so the ratio around f_n = 1.58 Hz is the same, at half the
-cost.
+The sweep of the tests runs 0-4 Hz over 12.8 s: the same rate (0.3125 Hz/s) as the 32-s
+0-10 Hz sweep of the thesis, so the ratio around f_n = 1.58 Hz is the same, at 40 % of
+the cost.
 """
 
 from __future__ import annotations
@@ -51,13 +51,13 @@ def flow():
 
 
 @functools.lru_cache(maxsize=2)
-def sweep(amplitude: float = 0.5, f_max: float = 5.0, duration: float = 16.0):
+def sweep(amplitude: float = 0.5, f_max: float = 4.0, duration: float = 12.8):
     from eftcli.force_commands import make_sweep
 
     return make_sweep(amplitude, f_max, duration, 0.002).trace
 
 
-def write_sweep(path: Path, amplitude: float = 0.5, f_max: float = 5.0, duration: float = 16.0):
+def write_sweep(path: Path, amplitude: float = 0.5, f_max: float = 4.0, duration: float = 12.8):
     """The test sweep as a command file (Appendix 5); returns it read back."""
     from eftcli.force_commands import make_sweep, read_command, write_command
 
@@ -126,7 +126,7 @@ def ours(
     noise: float = 0.01,
     rate: float = 200.0,
     seed: int = 5,
-    sweep: tuple[float, float, float] = (0.5, 5.0, 16.0),
+    sweep: tuple[float, float, float] = (0.5, 4.0, 12.8),
 ) -> Case:
     """The case made by our simulator (eft test synth), in ``folder``; ``sweep`` is
     (amplitude kip, f_max Hz, duration s)."""
@@ -158,7 +158,7 @@ def reference(
     folder: Path,
     noise: float = 0.01,
     shift: int = 2,
-    sweep: tuple[float, float, float] = (0.5, 5.0, 16.0),
+    sweep: tuple[float, float, float] = (0.5, 4.0, 12.8),
 ) -> Case:
     """The case made by the independent reference simulator: volts, polarity as recorded
     (force and velocity reversed), offsets, noise, the record ``shift`` samples late."""

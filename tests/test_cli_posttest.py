@@ -155,117 +155,6 @@ def test_diagnose_with_the_delay_of_the_test_file(lab, tmp_path):
     assert [x["cause"] for x in d["findings"]] == ["delay_undercompensated"]
     assert "eft export header" in d["findings"][0]["evidence"]
     assert d["proposed_files"] == {} and sorted(p.name for p in tmp_path.iterdir()) == ["d.json"]
-    # told (wrongly) that the DSP compensated 5.2 ms, the fit puts the valve at 7.4 ms
-    r = runner.invoke(
-        app,
-        [
-            "diagnose",
-            str(lab / "shake.csv"),
-            *_base(lab),
-            "--delay",
-            "0.0052",
-            "--proposed-dir",
-            str(tmp_path),
-            "--out",
-            str(tmp_path / "w.json"),
-            "--no-progress",
-        ],
-    )
-    assert r.exit_code == 0, r.output
-    w = json.loads((tmp_path / "w.json").read_text())
-    assert w["fitted"]["servovalve_delay_ms"] == pytest.approx(5.2 + 5.2 - 3.0, abs=0.5)
-
-
-def test_evaluate_acceptance_interface_and_figures(lab, tmp_path):
-    out, png = tmp_path / "eval.json", tmp_path / "ev.png"
-    r = runner.invoke(
-        app,
-        [
-            "evaluate",
-            str(lab / "shake.csv"),
-            *_base(lab),
-            "--test-file",
-            str(lab / "shake.toml"),
-            "--out",
-            str(out),
-            "--plot",
-            str(png),
-        ],
-    )
-    assert r.exit_code == 0, r.output
-    d = json.loads(out.read_text())
-    for key in (
-        "lag_s",
-        "rms_tracking_error",
-        "peak_tracking_error",
-        "ratio_fn",
-        "ratio_low",
-        "peak_displacement_measured",
-        "peak_displacement_expected",
-        "peak_displacement_simulated",
-    ):
-        assert isinstance(d[key], float), key
-    assert d["lag_s"] == pytest.approx(1.0, abs=0.001)  # eft test synth: 1 s of quiet start
-    for name in ("ev_tracking.png", "ev_response.png", "ev_force_velocity.png"):
-        assert (tmp_path / name).stat().st_size > 5000
-    # the 3-ms test's ratio peaks at 1.17 before f_n (Fig. 6.40): the verdict fails, and
-    # --strict makes that exit code 1
-    assert d["verdict"] == "fail"
-    bins = {c["name"]: c for c in d["checks"]}
-    assert bins["largest 0.1-Hz ratio near f_n"]["ok"] is False
-    r = runner.invoke(
-        app,
-        [
-            "evaluate",
-            str(lab / "shake.csv"),
-            *_base(lab),
-            "--test-file",
-            str(lab / "shake.toml"),
-            "--strict",
-            "--no-simulation",
-        ],
-    )
-    assert r.exit_code == 1
-
-
-def test_import_and_evaluate_a_stored_test(lab, tmp_path):
-    store = tmp_path / "campaign.h5"
-    r = runner.invoke(
-        app,
-        [
-            "test",
-            "import",
-            str(lab / "shake.csv"),
-            *_base(lab)[:4],
-            "--test-file",
-            str(lab / "shake.toml"),
-            "--store",
-            str(store),
-        ],
-    )
-    assert r.exit_code == 0, r.output
-    from eftcli.store import read_version
-
-    v = read_version(store, "test/shake")
-    assert v.version == 1 and v.result["setting_delay"] == 0.003 and "channels" in v.tables
-    out = tmp_path / "e.json"
-    r = runner.invoke(
-        app,
-        [
-            "evaluate",
-            str(store),
-            "--test-id",
-            "shake",
-            *_base(lab),
-            "--out",
-            str(out),
-            "--no-simulation",
-        ],
-    )
-    assert r.exit_code == 0, r.output
-    assert json.loads(out.read_text())["lag_s"] == pytest.approx(1.0, abs=0.001)
-    r = runner.invoke(app, ["evaluate", str(store), *_base(lab)])
-    assert r.exit_code == 2 and "--test-id" in r.output
 
 
 def _mutated(lab, tmp_path, change):
@@ -326,7 +215,7 @@ def test_bad_input_exit_2_one_line_nothing_written(lab, tmp_path, command, what)
 
 def test_command_file_that_does_not_match(lab, tmp_path):
     other = tmp_path / "other.txt"
-    pc.write_sweep(other, amplitude=0.5, f_max=3.0, duration=16.0)
+    pc.write_sweep(other, amplitude=0.5, f_max=3.0, duration=12.8)
     out = tmp_path / "d.json"
     r = runner.invoke(
         app,

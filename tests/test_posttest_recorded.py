@@ -175,6 +175,20 @@ def test_expressions_make_a_channel(made, tmp_path):
     assert rec.mapping["displacement"] == "(d_north + d_south)"
 
 
+def test_hdf5_record(made, tmp_path):
+    """The same record as HDF5 (one dataset per channel, units as attributes)."""
+    import h5py
+
+    header, data = _table(made.csv)
+    path = tmp_path / "rec.h5"
+    with h5py.File(path, "w") as fh:
+        for i, name in enumerate(header):
+            fh.create_dataset(name, data=data[:, i]).attrs["units"] = "s" if name == "time" else ""
+    a, b = _read(made, path), _read(made)
+    assert a.alignment.lag == pytest.approx(b.alignment.lag, abs=1e-9)
+    np.testing.assert_array_equal(a.channel("force"), b.channel("force"))
+
+
 def test_store_round_trip(made, tmp_path):
     from eftcli.force_commands import read_command
     from eftcli.store import read_version
@@ -224,10 +238,10 @@ def test_record_that_misses_the_end_of_its_command(made, tmp_path):
 def test_command_file_that_does_not_match(made, tmp_path):
     from eftcli.force_commands import make_sweep
 
-    other = make_sweep(0.5, 3.0, 16.0, 0.002).trace  # another sweep
+    other = make_sweep(0.5, 3.0, 12.8, 0.002).trace  # another sweep
     with pytest.raises(OptionError, match="channel 'command' does not match the command file"):
         import_test(made.csv, other, pc.cfg())
-    louder = make_sweep(2.0, 5.0, 16.0, 0.002).trace  # the same sweep at another amplitude
+    louder = make_sweep(2.0, 4.0, 12.8, 0.002).trace  # the same sweep at another amplitude
     with pytest.raises(OptionError, match="its RMS is .* against the file's"):
         import_test(made.csv, louder, pc.cfg())
 

@@ -54,16 +54,20 @@ def write_png(fig: Any, path: str | os.PathLike[str], overwrite: bool = False) -
 
 
 def tracking_figure(evaluation, title: str = ""):
-    """Force against command: time, a 2-s zoom around the largest error, Fourier
-    amplitudes and their ratio (with the simulation's when present)."""
+    """Force against command: time, a 2-s zoom around the largest error below 20 Hz,
+    Fourier amplitudes and their ratio (with the simulation's when present)."""
     from ..simulate.results import fourier_amplitude
 
     s = evaluation.series
     fig, axes = _figure(4)
     ax_t, ax_z, ax_f, ax_r = axes[:, 0]
-    ax_t.plot(s.time, s.command, "k-", lw=0.7, label="command")
+    from ..posttest.spectra import band_limited
+
     ax_t.plot(s.time, s.force, lw=0.7, label="measured")
-    t_mid = evaluation.time_of_peak_tracking_error
+    ax_t.plot(s.time, s.command, "k-", lw=0.5, label="command")
+    # the zoom: around the largest tracking error below 20 Hz (not a noise spike)
+    slow = band_limited(s.force - s.command, s.dt, 0.0, min(20.0, 0.4 / s.dt))
+    t_mid = float(s.time[int(np.argmax(np.abs(slow)))])
     zoom = (s.time >= t_mid - 1.0) & (s.time <= t_mid + 1.0)
     ax_z.plot(s.time[zoom], s.command[zoom], "k-", lw=0.8, label="command")
     ax_z.plot(s.time[zoom], s.force[zoom], lw=0.8, label="measured")
@@ -86,7 +90,7 @@ def tracking_figure(evaluation, title: str = ""):
     ax_r.axvline(s.natural_frequency, color="grey", lw=0.6, ls=":", label="f_n")
     ax_r.axhline(1.0, color="k", lw=0.5)
     ax_t.set(xlabel="time (s)", ylabel="force (kip)")
-    ax_z.set(xlabel="time (s)", ylabel="force (kip)", title="largest tracking error")
+    ax_z.set(xlabel="time (s)", ylabel="force (kip)", title="largest tracking error below 20 Hz")
     ax_f.set(xlabel="frequency (Hz)", ylabel="Fourier amplitude (kip*s)", xlim=(0, 12))
     ax_r.set(xlabel="frequency (Hz)", ylabel="force / command", xlim=(0, 12))
     _finish(axes, title, fig)

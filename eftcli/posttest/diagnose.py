@@ -351,7 +351,13 @@ def diagnose_test(
     hf_poles = [p for p in poles(lin, gp) if p.imag > 0 and p.frequency_hz > 5 * fn]
     f_mode = max(hf_poles, key=lambda p: -p.damping_ratio).frequency_hz if hf_poles else math.nan
     band = (0.6 * f_mode, 1.5 * f_mode) if math.isfinite(f_mode) else (40.0, 150.0)
-    hf = high_frequency_line(force, u, dt, band)
+    if math.isfinite(f_mode) and 0.45 / dt < 1.15 * f_mode:
+        # the record cannot show the servovalve mode (it would alias below the band)
+        hf = HighFrequencyLine(
+            False, band[0], 0.45 / dt, math.nan, math.nan, math.nan, 0.0, 0.0, 0.0, math.nan
+        )
+    else:
+        hf = high_frequency_line(force, u, dt, band)
     if not hf.assessed:
         notes.append(
             f"high-frequency line not assessed: the record's Nyquist frequency {0.5 / dt:g} Hz "
