@@ -119,6 +119,15 @@ def test_p_gain_proposal_is_stable():
     # a line without the gain above the limit, and not sustained: no finding
     weak = HighFrequencyLine(True, 40, 90, 65.0, 0.01, 0.0, 0.01, 0.02, 50.0, 0.1)
     assert _p_gain_finding(weak, 0.8059, g_max, 65.7) is None
+    # the line's frequency tells the gain the loop runs at (Fig. 5.19): 70.8 Hz is G_p = 1.0
+    from eftcli.posttest.diagnose import mode_gain
+
+    assert mode_gain(lin, 65.7, g_max) == pytest.approx(0.8059, abs=0.01)
+    assert mode_gain(lin, 70.8, g_max) == pytest.approx(1.0, abs=0.01)
+    # a strong 70-Hz line with a system file that says 0.8059: the loop runs above the limit
+    g_line = mode_gain(lin, 70.5, g_max)
+    f = _p_gain_finding(line, 0.8059, g_max, 65.7, g_line)
+    assert f is not None and "higher gain than the system file" in f.evidence
 
 
 def test_shipped_shakedown_sample():
@@ -148,3 +157,16 @@ def test_shipped_shakedown_sample():
     assert diag.fitted.servovalve_delay_ms == pytest.approx(
         1e3 * truth["servovalve_delay"], abs=0.5
     )
+
+
+def test_p_gain_with_a_system_file_that_was_not_updated(folder):
+    """The test ran at G_p = 1.0 but the system file still says 0.8059: the line's frequency
+    (the servovalve mode of G_p = 1.0, Fig. 5.19) still names the cause."""
+    from dataclasses import replace
+
+    case, _ = _ours("p_gain_high", folder)
+    _, diag = pc.diagnose(replace(case, config=pc.SYSTEM))
+    (f,) = diag.findings
+    assert f.cause == "p_gain_too_high" and f.current == pytest.approx(0.8059)
+    assert f.fitted == pytest.approx(1.0, abs=0.05)  # the gain the line says the loop ran at
+    assert f.proposed < diag.max_p_gain

@@ -11,7 +11,10 @@ Appendix 3 reads a small sinesweep test through the force/command Fourier amplit
   (the servovalve mode, 55-75 Hz for the cart) in the force with zero or small command.
   Reported when the line stands out of the force's spectrum near the model's servovalve
   mode (:data:`~eftcli.limits.HF_LINE_PROMINENCE`) and the gain exceeds the maximum stable
-  P gain of the uncompensated model with its D gain (Eq. 5.1 with G_p + G_d s), or when the
+  P gain of the uncompensated model with its D gain (Eq. 5.1 with G_p + G_d s); when a
+  strong line (:data:`~eftcli.limits.SUSTAINED_LINE_PROMINENCE`) sits at the frequency the
+  model's servovalve mode has at a gain above that maximum (the mode's frequency rises with
+  G_p, Fig. 5.19: the loop runs at a higher gain than the system file says); or when the
   line is a sustained vibration whatever the model says (Fig. 6.41).  Proposed: a gain
   of :data:`~eftcli.limits.P_GAIN_MARGIN` of that maximum (or a D gain).
 * **Flow curve mis-estimated** (Section 5.6.2, Fig. 5.21): a spike of the ratio at f_n is
@@ -568,7 +571,8 @@ def diagnose_test(
             if as_run_curve is not None
             else None
         )
-        p_finding = _p_gain_finding(hf, gp, g_max, f_mode)
+        g_line = mode_gain(lin, hf.frequency, g_max) if hf.assessed else math.nan
+        p_finding = _p_gain_finding(hf, gp, g_max, f_mode, g_line)
         masked = p_finding is not None and hf.rms_fraction >= SUSTAINED_LINE_RMS.value
         if p_finding is not None:
             findings.append(p_finding)
@@ -678,34 +682,58 @@ def _hf_rms(sim: Simulated, u, dt, band) -> float | None:
     return band_rms(sim.force - u, dt, *band)
 
 
+def mode_gain(lin, frequency: float, g_max: float) -> float:
+    """The P gain at which the model's servovalve mode (Eq. 5.1 with the PD controller) has
+    ``frequency`` Hz: its frequency rises with G_p (Fig. 5.19), so a line's frequency tells
+    the loop gain it runs at; NaN outside 0.2-3 x the maximum stable gain."""
+    from ..design.stability import poles
+
+    gains = np.linspace(0.2 * g_max, 3.0 * g_max, 57)
+    freqs = []
+    for g in gains:
+        hf = [p.frequency_hz for p in poles(lin, float(g)) if p.imag > 0]
+        freqs.append(max(hf) if hf else math.nan)
+    f = np.asarray(freqs)
+    if not (np.all(np.isfinite(f)) and np.all(np.diff(f) > 0)) or not f[0] <= frequency <= f[-1]:
+        return math.nan
+    return float(np.interp(frequency, f, gains))
+
+
 def _p_gain_finding(
-    hf: HighFrequencyLine, gp: float, g_max: float, f_mode: float
+    hf: HighFrequencyLine, gp: float, g_max: float, f_mode: float, g_line: float = math.nan
 ) -> Finding | None:
+    """The rules of the P gain (see the module): a line near the model's mode with the gain
+    as run above the maximum; a strong line whose frequency is the mode of a gain above the
+    maximum (the loop runs at a higher gain than the system file says); a sustained one."""
     if not hf.assessed:
         return None
     near_mode = math.isfinite(f_mode) and abs(hf.frequency - f_mode) <= 0.15 * f_mode
     line = hf.prominence >= HF_LINE_PROMINENCE.value and near_mode
     above = gp > g_max
-    sustained = (
-        hf.prominence >= SUSTAINED_LINE_PROMINENCE.value
-        and hf.rms_fraction >= SUSTAINED_LINE_RMS.value
-    )
-    if not ((line and above) or sustained):
+    strong = hf.prominence >= SUSTAINED_LINE_PROMINENCE.value
+    high_line = strong and math.isfinite(g_line) and g_line > g_max
+    sustained = strong and hf.rms_fraction >= SUSTAINED_LINE_RMS.value
+    if not ((line and above) or high_line or sustained):
         return None
-    proposed = P_GAIN_MARGIN.value * (g_max if above else gp)
+    proposed = P_GAIN_MARGIN.value * (g_max if (above or high_line) else gp)
     growth = (
         f"growing at {hf.growth_rate:.3g} 1/s"
         if hf.growth_rate > 0
         else f"decaying at {-hf.growth_rate:.3g} 1/s"
     )
-    why = (
-        f"G_p = {gp:.4g} exceeds the maximum stable gain {g_max:.4g} of the model with its D gain"
-        if above
-        else (
+    if line and above:
+        why = f"G_p = {gp:.4g} exceeds the maximum stable gain {g_max:.4g} of the model with its D gain"
+    elif high_line:
+        why = (
+            f"the line is the model's servovalve mode at G_p = {g_line:.3g}, above the maximum "
+            f"stable gain {g_max:.4g}: the loop runs at a higher gain than the system file's "
+            f"{gp:.4g}"
+        )
+    else:
+        why = (
             f"the vibration is sustained although G_p = {gp:.4g} is below the model's maximum "
             f"{g_max:.4g}: the leakage is smaller than the system file says (Section 6.6.1)"
         )
-    )
     return Finding(
         cause="p_gain_too_high",
         parameter="controller.p_gain",
@@ -722,7 +750,7 @@ def _p_gain_finding(
         source="Sections 5.6.1, 6.6.1, 6.6.3; Appendix 3",
         frequency=hf.frequency,
         measured=hf.prominence,
-        fitted=None,
+        fitted=g_line if math.isfinite(g_line) else None,
     )
 
 
@@ -840,4 +868,5 @@ __all__ = [
     "Fitted",
     "RatioSummary",
     "diagnose_test",
+    "mode_gain",
 ]
