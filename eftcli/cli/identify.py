@@ -8,6 +8,7 @@ the result (JSON, or the Table A3.1 CSV for the flow curve).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import typer
@@ -39,29 +40,34 @@ DROP_NAN = typer.Option(
 )
 
 
-def _read(
-    path: Path,
-    time: str,
-    scale: list[str] | None,
-    drop_nan: bool,
-    need: dict[str, str],
-    optional: dict[str, str] | None = None,
-):
-    """Read a run with the channels ``need`` ({channel: unit the analysis expects}); the
-    units of the ``optional`` channels are checked when the file has them."""
-    from ..runs import parse_scale, read_run
+@dataclass(frozen=True)
+class RunOptions:
+    """How a command reads its lab runs: ``--time``, ``--scale``, ``--drop-nan``."""
 
-    run = read_run(
-        path,
-        time=time,
-        scale=parse_scale(scale or []),
-        drop_nan=drop_nan,
-        require=list(need),
-        units={**(optional or {}), **need},
-    )
-    for step in run.provenance.history:  # rows trimmed by --drop-nan, columns scaled
-        note(f"{path}: {step}")
-    return run
+    time: str = "time"
+    scale: tuple[str, ...] = ()
+    drop_nan: bool = False
+
+    def read(self, path: Path, need: dict[str, str], optional: dict[str, str] | None = None):
+        """Read a run with the channels ``need`` ({channel: unit the analysis expects}); the
+        units of the ``optional`` channels are checked when the file has them."""
+        from ..runs import parse_scale, read_run
+
+        run = read_run(
+            path,
+            time=self.time,
+            scale=parse_scale(list(self.scale)),
+            drop_nan=self.drop_nan,
+            require=list(need),
+            units={**(optional or {}), **need},
+        )
+        for step in run.provenance.history:  # rows trimmed by --drop-nan, columns scaled
+            note(f"{path}: {step}")
+        return run
+
+
+def _reading(time: str, scale: list[str] | None, drop_nan: bool) -> RunOptions:
+    return RunOptions(time, tuple(scale or ()), drop_nan)
 
 
 def _opt(value: float | None) -> float | str:
@@ -100,7 +106,7 @@ def valve(
     force: bool = FORCE,
 ) -> None:
     """Servovalve dynamics from a sinesweep: H1 response, Eq. (A3.4) fit, delay (Eq. 4.6)."""
-    from ..identify.valve import FIT_ERROR_WARNING, UNITS, identify_valve
+    from ..identify.valve import FIT_ERROR_WARNING, identify_valve
 
     check_outputs(force, out, plot)
     cfg = None
@@ -108,7 +114,7 @@ def valve(
         from ..config import load_system
 
         cfg = load_system(config)
-    run = _read(file, time, scale, drop_nan, {input: "V", output: "fraction"})
+    run = _reading(time, scale, drop_nan).read(file, {input: "V", output: "fraction"})
     r = identify_valve(
         run,
         input=input,
@@ -125,7 +131,11 @@ def valve(
         ("delay 2 zeta/omega (Eq. 4.6)", r.delay_ms, "ms"),
         ("delay, phase regression", r.delay_regression_ms, "ms"),
         ("fit RMS relative error", r.fit_rms_error, "-"),
-        ("points fitted", r.points_fitted, f"<= {r.f_max:g} Hz, coherence >= {r.coherence_min:g}"),
+        (
+            "points fitted",
+            r.points_fitted,
+            f"<= {r.f_max_hz:g} Hz, coherence >= {r.coherence_min:g}",
+        ),
     ]
     print_table(f"Servovalve dynamics from {file} ({run.npts} samples at {run.rate:g} Hz)", rows)
     print_table(
@@ -146,7 +156,7 @@ def valve(
     if cfg is not None:
         spec = [
             ("valve gain", cfg.optional("servovalve.gain"), r.gain, "1/V"),
-            ("delay", cfg.optional("servovalve.delay"), r.delay_ms / 1e3, "s"),
+            ("delay", cfg.optional("servovalve.delay"), r.value_in("delay_ms", "s"), "s"),
         ]
         print_table(
             f"Against {config}",
@@ -159,23 +169,7 @@ def valve(
 
         plot_valve(r, plot, force)
         note(f"wrote {plot}")
-    fr = r.frequency_response
-    record_step(
-        store,
-        "identify/valve",
-        result,
-        UNITS,
-        [file, config],
-        {
-            "frequency_response": {
-                "frequency": fr.frequency,
-                "magnitude": fr.magnitude(),
-                "phase_deg": fr.phase_deg(),
-                "coherence": fr.coherence,
-                "fitted": fr.used.astype(bool),
-            }
-        },
-    )
+    record_step(store, "identify/valve", r, inputs=[file, config])
 
 
 def flow(
@@ -241,7 +235,7 @@ def flow(
 ) -> None:
     """No-load flow curve from runs at several amplitudes (Section 4.2.5, Table A3.1)."""
     from ..errors import OptionError
-    from ..identify.flow import UNITS, identify_flow, write_flow_table
+    from ..identify.flow import identify_flow, write_flow_table
 
     check_outputs(force, out, json_out, plot)
     cfg = None
@@ -265,7 +259,8 @@ def flow(
         cl = cfg.require("actuator.leakage", "the flow with --pressure (Eq. 3.37)")
     spec = cfg.optional("servovalve.flow_gain") if cfg is not None else None
     need = {displacement: "in", spool: "fraction", **({pressure: "ksi"} if pressure else {})}
-    data = [_read(p, time, scale, drop_nan, need) for p in runs]
+    reading = _reading(time, scale, drop_nan)
+    data = [reading.read(p, need) for p in runs]
     r = identify_flow(
         data,
         [p.stem for p in runs],
@@ -285,7 +280,7 @@ def flow(
     )
     rows = []
     for i, s in enumerate(r.spool):
-        nruns = sum(math.isfinite(run.flow[i]) for run in r.runs)
+        nruns = sum(math.isfinite(run.flow[i]) for run in r.run_points)
         spread = float(r.spread[i])
         rows.append(
             (
@@ -303,8 +298,8 @@ def flow(
         ("spool (-)", "flow (in^3/s)", "extrapolated", "runs", "samples", "spread (in^3/s)"),
     )
     summary = [
-        ("initial flow gain (slope at 0)", r.initial_gain, "in^3/s"),
-        ("largest run-to-run spread", r.max_spread_percent(), "% of flow"),
+        ("initial flow gain (slope at 0)", r.initial_flow_gain, "in^3/s"),
+        ("largest run-to-run spread", r.max_spread_percent, "% of flow"),
     ]
     if r.null_flow is not None:
         err = "" if r.null_flow_error is None else f" +- {r.null_flow_error:.2g} (std. error)"
@@ -319,17 +314,17 @@ def flow(
     if spec is not None:
         summary += [
             ("specified K_v", spec, "in^3/s"),
-            ("identified / specified", r.initial_gain / spec, "-"),
+            ("identified / specified", r.initial_flow_gain_ratio, "-"),
         ]
     print_table("Summary", summary)
-    if spec is not None and not FLOW_GAIN_RATIO.contains(r.initial_gain / spec):
+    if r.gain_plausible is False:
         warn(
-            f"the identified initial flow gain is {r.initial_gain / spec:.3g} x the specified K_v: "
+            f"the identified initial flow gain is {r.initial_flow_gain_ratio:.3g} x the specified K_v: "
             "check the units of the runs (time in s, displacement in in, spool as a fraction; "
             f"see --scale) before using this flow table ({FLOW_GAIN_RATIO.text()}: eft check, "
             "eft simulate and eft export refuse it)"
         )
-    for run in r.runs:
+    for run in r.run_points:
         note(
             f"{run.name}: spool {float(run.spool_samples.min()):+.3f} to "
             f"{float(run.spool_samples.max()):+.3f}, covers "
@@ -344,7 +339,7 @@ def flow(
 
         plot_flow(r, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/flow", result, UNITS, [*runs, config], {"flow_curve": r.table()})
+    record_step(store, "identify/flow", r, inputs=[*runs, config])
 
 
 def stiffness(
@@ -370,7 +365,7 @@ def stiffness(
     force: bool = FORCE,
 ) -> None:
     """Least-squares stiffness from a static loading test (Fig. 4.10)."""
-    from ..identify.structure import STIFFNESS_UNITS, identify_stiffness
+    from ..identify.structure import identify_stiffness
     from ..runs import parse_scale, read_table
 
     check_outputs(force, out, plot)
@@ -398,7 +393,7 @@ def stiffness(
 
         plot_stiffness(r, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/stiffness", result, STIFFNESS_UNITS, [file])
+    record_step(store, "identify/stiffness", r, inputs=[file])
 
 
 def damping(
@@ -470,10 +465,10 @@ def damping(
     The spring is linear unless --config or --precompression / --yield-displacement say
     otherwise; a record that goes beyond a precompression or yield needs that model.
     """
-    from ..constants import G
+    from ..config import structural_mass
     from ..errors import OptionError
     from ..identify.springs import read_stiffness_result, spring_model
-    from ..identify.structure import DAMPING_UNITS, RESIDUAL_NOISE_WARNING, identify_damping
+    from ..identify.structure import RESIDUAL_NOISE_WARNING, identify_damping
 
     check_outputs(force, out, plot)
     cfg = None
@@ -481,25 +476,10 @@ def damping(
         from ..config import load_system
 
         cfg = load_system(config)
-    if weight is None:
-        if cfg is None:
-            raise OptionError(
-                "--weight: give the structural weight (kip) or a --config with [structure] weight"
-            )
-        mass = cfg.require("structure.mass", "the damping identification")
-    else:
-        if not weight > 0:
-            raise OptionError(f"--weight {weight!r}: must be positive (kip)")
-        mass = weight / G
-    if stiffness_from is not None:
-        static = read_stiffness_result(stiffness_from)
-        stiffness = static["stiffness"] if stiffness is None else stiffness
-        if precompression is None and yield_displacement is None:
-            precompression = static["precompression"]
-            if stiffness_2 is None:
-                stiffness_2 = static["stiffness_2"]
+    mass = structural_mass(cfg, weight=weight, purpose="the damping identification")
     spring = spring_model(
         cfg,
+        static=None if stiffness_from is None else read_stiffness_result(stiffness_from),
         stiffness=stiffness,
         stiffness_2=stiffness_2,
         precompression=precompression,
@@ -510,7 +490,7 @@ def damping(
     motion = {displacement: "in", velocity: "in/s"}  # both used for the initial state
     compared = displacement if response == "displacement" else velocity
     need = {compared: motion.get(compared, ""), **({force_column: "kip"} if force_column else {})}
-    run = _read(file, time, scale, drop_nan, need, motion)
+    run = _reading(time, scale, drop_nan).read(file, need, motion)
     r = identify_damping(
         run,
         mass=mass,
@@ -528,7 +508,7 @@ def damping(
         lo, hi = ci.get(key, [None, None])
         return "" if lo is None or hi is None else f"{lo:.4g} .. {hi:.4g}"
 
-    unit = "in" if response == "displacement" else "in/s"
+    unit = r.response_unit
     print_table(
         f"Free-vibration fit ({r.spring} spring, {response}) from {file}, first {r.fit_duration:.3g} s",
         [
@@ -576,8 +556,7 @@ def damping(
 
         plot_damping(r, plot, force)
         note(f"wrote {plot}")
-    units = {**DAMPING_UNITS, "rms_error": unit, "noise_rms": unit}
-    record_step(store, "identify/damping", result, units, [file, config, stiffness_from])
+    record_step(store, "identify/damping", r, inputs=[file, config, stiffness_from])
 
 
 def register(app: typer.Typer) -> None:

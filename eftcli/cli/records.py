@@ -147,7 +147,7 @@ def make_command(
     force: bool = FORCE,
 ) -> None:
     """Write the effective-force command P_eff = -m*a_g (kip, Eq. 1.2) of a ground-motion record."""
-    from ..constants import G
+    from ..config import load_system, structural_mass
     from ..errors import OptionError
     from ..fileio import check_output
 
@@ -160,20 +160,10 @@ def make_command(
         for n, v in (("--weight", weight), ("--mass", mass), ("--config", config))
         if v is not None
     ]
-    cfg = None
     if len(given) != 1:
         raise OptionError("give exactly one of --weight (kip), --mass (kip*s^2/in) or --config")
-    if weight is not None:
-        if not weight > 0:
-            raise OptionError(f"--weight must be positive (kip), got {weight:g}")
-        m = weight / G
-    elif mass is not None:
-        m = mass
-    else:
-        from ..config import load_system
-
-        cfg = load_system(config)  # type: ignore[arg-type]
-        m = cfg.require("structure.mass", "make-command")
+    cfg = None if config is None else load_system(config)
+    m = structural_mass(cfg, weight=weight, mass=mass, purpose="make-command")
     from ..records import component_names, read_records, select_component
     from ..records.processing import prepare
 
