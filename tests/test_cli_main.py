@@ -84,6 +84,12 @@ COMMANDS = {
     "store show",
     "store export",
     "store add",
+    "test import",
+    "test synth",
+    "evaluate",
+    "diagnose",
+    "actuator-effect",
+    "compare",
     "report",
     "run",
 }

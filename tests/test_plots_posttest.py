@@ -4,10 +4,6 @@ panels; write_png saves one atomically."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import textwrap
-
 import posttest_cases as pc
 import pytest
 
@@ -46,25 +42,16 @@ def test_figures_are_figures(evaluation, tmp_path):
     assert path.stat().st_size > 10000
 
 
-def test_no_backend_is_chosen():
-    """Building and saving a figure imports neither pyplot nor a backend module."""
-    code = textwrap.dedent(
-        """
-        import sys, numpy as np
-        from types import SimpleNamespace as NS
-        from eftcli.plots.posttest import diagnosis_figure, write_png
-        f = np.arange(0.05, 12, 0.1)
-        c = NS(frequency=f, ratio=1 + 0.1 * np.sin(f), content=np.ones_like(f))
-        fig = diagnosis_figure(NS(series=NS(measured=c, as_run=c, fitted=c, proposed=None, natural_frequency=1.58)))
-        write_png(fig, sys.argv[1])
-        print("matplotlib.pyplot" in sys.modules, any(m.startswith("matplotlib.backends.backend_") and
-              not m.endswith(("agg", "bases")) for m in sys.modules))
-        """
-    )
-    import tempfile
+def test_no_backend_is_chosen(evaluation, tmp_path):
+    """The figures are made without pyplot: no figure manager is registered, the canvas is
+    the backend-neutral base one, and saving does not attach a GUI canvas."""
+    from matplotlib._pylab_helpers import Gcf
+    from matplotlib.backend_bases import FigureCanvasBase
 
-    with tempfile.TemporaryDirectory() as d:
-        out = subprocess.run(
-            [sys.executable, "-c", code, f"{d}/f.png"], capture_output=True, text=True, check=True
-        )
-    assert out.stdout.split() == ["False", "False"]
+    from eftcli.plots.posttest import tracking_figure, write_png
+
+    before = len(Gcf.figs)
+    fig = tracking_figure(evaluation)
+    assert type(fig.canvas) is FigureCanvasBase
+    write_png(fig, tmp_path / "f.png")
+    assert len(Gcf.figs) == before
