@@ -294,15 +294,9 @@ def synth(
         "--compensator-flow",
         help="The flow table the DSP used (default --flow): over/under compensation.",
     ),
-    compensation: str = typer.Option(
-        "nonlinear", "--compensation", help="Compensation as run: none, linear, nonlinear."
-    ),
-    level: float = typer.Option(1.0, "--level", help="Compensation level as run, fraction."),
-    delay: float | None = typer.Option(
-        None,
-        "--delay",
-        help="Delay the DSP compensated, s (default [servovalve] delay); the valve's own is Eq. 4.6's.",
-    ),
+    compensation: str | None = COMPENSATION,
+    level: float | None = LEVEL,
+    delay: float | None = DELAY,
     p_gain: float | None = typer.Option(
         None, "--p-gain", help="Controller P gain of the test, dimensionless."
     ),
@@ -311,9 +305,7 @@ def synth(
         "--constant-leakage",
         help="The real actuator's constant leakage, in^3/s (Section 7.1.1).",
     ),
-    command_gain: float = typer.Option(
-        1.0, "--command-gain", help="The DSP's factor on the command, dimensionless."
-    ),
+    command_gain: float | None = COMMAND_GAIN,
     rate: float = typer.Option(
         200.0, "--rate", help="Sample rate of the record, Hz (dividing the DSP's 2 kHz)."
     ),
@@ -346,12 +338,12 @@ def synth(
         compensator_flow=read_flow_table(compensator_flow)
         if compensator_flow is not None
         else None,
-        compensation=compensation,
-        level=level,
+        compensation=compensation or "nonlinear",
+        level=1.0 if level is None else level,
         delay=delay,
         p_gain=p_gain,
         constant_leakage=constant_leakage,
-        command_gain=command_gain,
+        command_gain=1.0 if command_gain is None else command_gain,
         rate=rate,
         noise=noise,
         seed=seed,
