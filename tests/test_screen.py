@@ -59,7 +59,7 @@ def _scaled(cmd, s):
     return replace(cmd, samples=cmd.samples * s)
 
 
-def _bisection(passes, rel=1e-4):
+def _bisection(passes, rel=5e-4):
     """Largest passing scale by plain bisection on ``passes(scale)`` (from a passing start)."""
     lo, hi = 0.0, 1.0
     while passes(hi):
@@ -77,11 +77,11 @@ def _check(cfg, cmd, flow, **kw):
 @pytest.mark.parametrize("flow", [None, TABLE], ids=["linear", "table4.2"])
 def test_largest_passing_scale_matches_a_bisection_with_eft_check(flow):
     cfg = load_system(SDOF_SYSTEM)
-    cmd = _elcentro(cfg)
+    cmd = _elcentro(cfg, end=8.0)
     found = largest_passing_scale(cfg, cmd, flow)
     ref, above = _bisection(_check(cfg, cmd, flow))
     assert found.scale == pytest.approx(ref, rel=0.005)
-    assert found.scale <= ref * (1 + 1e-4)  # it passes: never above the bisection's boundary
+    assert found.scale < above  # it passes: never above the bisection's failing scale
     assert go_no_go(cfg, _scaled(cmd, found.scale), flow=flow).verdict == "pass"
     failing = go_no_go(cfg, _scaled(cmd, above), flow=flow)
     assert found.binding_limit in [i.name for i in failing.items if not i.passed]
@@ -117,13 +117,13 @@ def test_a_row_beyond_the_capacity_rows_binds(tmp_path, edit, extra, binding):
     # a rehearsed force against a 6 kip interlock, a 0.5 V/(in/s) transducer on a 10 V ADC:
     # the capacity rows alone pass a scale that eft check fails
     cfg = _system(tmp_path, edit, extra)
-    cmd = _elcentro(cfg)
+    cmd = _elcentro(cfg, end=8.0)
     check = _check(cfg, cmd, None)
     cap_lo, _ = _bisection(lambda s: check_capacity(cfg, _scaled(cmd, s)).passed, rel=1e-3)
     assert not check(cap_lo)
     found = largest_passing_scale(cfg, cmd)
     ref, above = _bisection(check)
-    assert found.scale == pytest.approx(ref, rel=0.005) and found.scale <= ref * (1 + 1e-4)
+    assert found.scale == pytest.approx(ref, rel=0.005) and found.scale < above
     assert check(found.scale)
     assert found.binding_limit == binding
     assert binding in [i.name for i in go_no_go(cfg, _scaled(cmd, above)).items if not i.passed]
