@@ -21,22 +21,26 @@ adapter, :func:`utilisation`, the only code that reads a check's result:
    ratio) and no scale passes.  Then the search: the demand is nearly a power of the scale
    (the force and the voltage exactly; the velocity, spool opening and displacement nearly,
    because of friction, the nonlinear springs, the pressure term of Eq. (6.1) and the flow
-   curve), so a power-law estimate from the checks so far, then regula falsi (Illinois) on
-   log(utilisation) against log(scale), each step aimed so that it can close the bracket,
-   until a passing and a failing scale lie within :data:`ACCEPT` (0.2 %).  These rows are
-   rows of ``eft check`` computed by the same function with the same arguments, so the
-   failing end fails ``eft check`` too.
+   curve), so a power-law estimate from the checks so far, then inverse quadratic
+   interpolation or regula falsi (Illinois) on log(utilisation) against log(scale), each
+   step placed so that it can close the bracket, until a passing and a failing scale lie
+   within :data:`ACCEPT` (0.2 %).  These rows are rows of ``eft check`` computed by the
+   same function with the same arguments, so the failing end fails ``eft check`` too.
 2. **eft check** at the passing end: one rehearsal.  When it passes, that is the answer.
    When it fails, a row that the capacity rows do not hold binds first (a rehearsed or a
    signal row), or a row fails that does not depend on the scale (the P gain of the loop
    as run, the compensated damping, the start-up growth, the command's energy above the
    compensation band or its rate of change against its own peak): the same search on the
-   rows that failed, and, once two scales have failed, ``eft check`` at the vanishing
-   scale - failing there, no scale passes, and the reason is the check's own.
+   rows that failed, and ``eft check`` at the vanishing scale - at once when a row of
+   :data:`FIXED_GROUPS` failed, else when a row has failed at two scales with a
+   utilisation that hardly changed.  Failing there, no scale passes, and the reason is the
+   check's own.
 3. With ``robust``: ``eft check --robust`` from the nominal answer down, the same way.
 
 The answer passes the check it names (it was evaluated there), and a failing scale lies
-within :data:`ACCEPT` above it, so it is within 0.2 % of a bisection with that check.
+within :data:`ACCEPT` above it, so it is within 0.2 % of a bisection with that check
+(assuming, as a bisection does, that the verdict changes once with the scale; where a
+rehearsed row is not monotonic the answer still passes and a scale just above it fails).
 """
 
 from __future__ import annotations
@@ -591,50 +595,20 @@ def largest_passing_scale(
         raise EftError(f"{src}: no bracket of the largest passing scale in {n_cap} capacity checks")
 
     # 2. eft check at the passing end; the search on its rows when it fails there
-    full = at("nominal")
-    u = full(c.lo.scale)
-    n_full = 1
-    if u.passed:
-        lo, hi = u, c.hi
-    else:
-        f = _stage(
-            full,
-            [u],
-            accept=accept,
-            budget=MAX_EVALUATIONS["nominal"],
-            probe_first=_fixed(u),
-        )
-        n_full += f.evaluations
-        if f.anywhere is not None:
-            return none_passes(f.anywhere, n_cap, n_full)
-        if f.lo is None:
-            raise EftError(f"{src}: no scale passes eft check in {n_full} checks")
-        lo, hi = f.lo, f.hi
+    f = _next_level(at("nominal"), c.lo.scale, accept, MAX_EVALUATIONS["nominal"], 1.0)
+    n_full = f.evaluations
+    if f.anywhere is not None:
+        return none_passes(f.anywhere, n_cap, n_full)
+    if f.lo is None:
+        raise EftError(f"{src}: no scale passes eft check in {n_full} checks")
+    lo, hi = f.lo, f.hi or c.hi
     scale, bind, _, util, res = _found(lo, hi)
     nominal = ScaleSearch(scale, bind, "", util, res, n_cap, n_full)
     if not check.robust:
         return nominal
 
     # 3. eft check --robust from the nominal answer down (above it the nominal check fails)
-    rob = at("robust")
-    r = rob(scale)
-    if r.passed:
-        return replace(
-            nominal,
-            scale_robust=scale,
-            binding_limit_robust=bind,
-            binding_corner_robust="nominal",
-            robust_checks=1,
-        )
-    g = _stage(
-        rob,
-        [r],
-        accept=accept,
-        budget=MAX_EVALUATIONS["robust"],
-        probe_first=_fixed(r),
-        slope=_slope(lo, hi),
-    )
-    n_rob = g.evaluations + 1
+    g = _next_level(at("robust"), scale, accept, MAX_EVALUATIONS["robust"], _slope(lo, hi))
     if g.anywhere is not None:
         worst = _cause(g.anywhere)
         return replace(
@@ -642,18 +616,32 @@ def largest_passing_scale(
             binding_limit_robust=worst.name,
             binding_corner_robust=worst.corner,
             no_scale_robust=_no_scale(g.anywhere),
-            robust_checks=n_rob,
+            robust_checks=g.evaluations,
         )
     if g.lo is None:
-        raise EftError(f"{src}: no scale passes eft check --robust in {n_rob} checks")
-    s_r, b_r, corner, _, _ = _found(g.lo, g.hi)
+        raise EftError(f"{src}: no scale passes eft check --robust in {g.evaluations} checks")
+    s_r, b_r, corner, _, _ = _found(g.lo, g.hi or hi)
     return replace(
         nominal,
         scale_robust=s_r,
         binding_limit_robust=b_r,
-        binding_corner_robust=corner,
-        robust_checks=n_rob,
+        binding_corner_robust=corner or "nominal",
+        robust_checks=g.evaluations,
     )
+
+
+def _next_level(
+    run: Callable[[float], Utilisation], scale: float, accept: float, budget: int, slope: float
+) -> _Found:
+    """The stricter check ``run`` at the previous stage's answer ``scale``, which it can only
+    lower: passing there, that is its answer (``hi`` is ``None``: the previous stage's
+    failing end fails this check too); failing, the search below it (:func:`_stage`; the
+    check at the vanishing scale at once when a row of :data:`FIXED_GROUPS` fails)."""
+    u = run(scale)
+    if u.passed:
+        return _Found(u, None, 1)
+    f = _stage(run, [u], accept=accept, budget=budget, probe_first=_fixed(u), slope=slope)
+    return replace(f, evaluations=f.evaluations + 1)
 
 
 def max_passing_scale(
