@@ -33,9 +33,11 @@ from .fileio import check_input, read_toml, sha256_file
 from .limits import (
     DAMPING_UNCERTAINTY,
     DELAY_UNCERTAINTY,
+    DISPLACEMENT_DEVIATION,
     FLOW_CURVE_UNCERTAINTY,
     LEAKAGE_SPREAD,
     SUPPLY_PRESSURE_UNCERTAINTY,
+    TRACKING_RATIO,
 )
 from .results import Result, quantity
 
@@ -224,6 +226,30 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
             "in^3/s/ksi",
             "largest proportional leakage (default 8/5.5 of C_l, Eq. 4.8)",
             LEAKAGE_SPREAD.source,
+        ),
+    },
+    # limits of the verdict of an evaluated test (eft evaluate); defaults: eftcli.limits
+    "evaluation": {
+        "ratio_fn_min": KeySpec(
+            "-",
+            "force/command Fourier ratio near f_n, lowest accepted",
+            TRACKING_RATIO.source,
+            default=TRACKING_RATIO.low,
+            maximum=1.0,
+        ),
+        "ratio_fn_max": KeySpec(
+            "-",
+            "force/command Fourier ratio near f_n, highest accepted",
+            TRACKING_RATIO.source,
+            default=TRACKING_RATIO.high,
+            maximum=10.0,
+        ),
+        "displacement_tolerance": KeySpec(
+            "-",
+            "peak displacement deviation from the expected, fraction",
+            DISPLACEMENT_DEVIATION.source,
+            default=DISPLACEMENT_DEVIATION.value,
+            maximum=1.0,
         ),
     },
 }
