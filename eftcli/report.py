@@ -156,7 +156,7 @@ def _verdict_html(verdicts: list[CommandVerdict], found: list[Finding]) -> str:
     def warned(v: CommandVerdict) -> str:
         steps = {f"{kind}/{v.command}" for kind in ("commands", "check", "rehearse")}
         n = sum(f.step in steps and f.level in ("error", "warning") for f in found)
-        return f'<li><a href="#warnings">{n} warning(s)</a> for this command</li>' if n else ""
+        return f'<li><a href="#warnings">{n} finding(s)</a> for this command</li>' if n else ""
 
     cards = "".join(
         f'<div class="card {v.css}" data-word="{H.esc(v.word)}"><span class="word">'
