@@ -19,7 +19,7 @@ EFT := $(VENV)/bin/eft
 STAMP := $(VENV)/.installed
 PIPELINE ?= sdof-cart
 
-STEPS := system valve flow structure gain flow-test commands check header compensator rehearse report
+STEPS := system valve flow structure gain flow-test commands check header compensator rehearse test-import evaluate diagnose report
 .PHONY: venv test lint format bench clean clean-pipeline help demo sample-data $(STEPS)
 
 venv: $(STAMP)
@@ -94,6 +94,15 @@ compensator: $(STAMP)
 
 rehearse: $(STAMP)
 	$(EFT) run $(PIPELINE) rehearse
+
+test-import: $(STAMP)
+	$(EFT) run $(PIPELINE) test-import
+
+evaluate: $(STAMP)
+	$(EFT) run $(PIPELINE) evaluate
+
+diagnose: $(STAMP)
+	$(EFT) run $(PIPELINE) diagnose
 
 report: $(STAMP)
 	$(EFT) run $(PIPELINE) report

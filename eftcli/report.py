@@ -48,6 +48,7 @@ from .report_sections import (
     section_of,
     tables_html,
 )
+from .report_tests import TestVerdict, test_verdicts  # also declares the Tests sections
 from .store import Version, current_versions, utc_now
 
 #: The words of the first screen, by ``eft check`` verdict.
@@ -101,7 +102,8 @@ class SectionSummary:
 
 @dataclass(frozen=True)
 class Report:
-    """The built report: HTML text, its verdicts, sections and findings."""
+    """The built report: HTML text, its verdicts (of the commands, and of the evaluated
+    tests), sections and findings."""
 
     html: str
     verdicts: tuple[CommandVerdict, ...]
@@ -109,12 +111,14 @@ class Report:
     findings: tuple[Finding, ...]
     store: str
     created_utc: str = field(default_factory=utc_now)
+    tests: tuple[TestVerdict, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "store": self.store,
             "created_utc": self.created_utc,
             "verdicts": [v.to_dict() for v in self.verdicts],
+            "tests": [t.to_dict() for t in self.tests],
             "sections": [s.to_dict() for s in self.sections],
             "findings": [f.to_dict() for f in self.findings],
         }
@@ -152,7 +156,25 @@ def command_verdicts(camp: Campaign) -> list[CommandVerdict]:
     return out
 
 
-def _verdict_html(verdicts: list[CommandVerdict], found: list[Finding]) -> str:
+def _tests_html(tests: list[TestVerdict]) -> str:
+    """The first screen's line of evaluated tests: PASS / FAIL with the failed checks."""
+    if not tests:
+        return ""
+    cards = "".join(
+        f'<div class="card {t.css}" data-word="{H.esc(t.word)}"><span class="word">'
+        f'{H.esc(t.word)}</span><a class="cmd" href="#{_slug(t.step)}">{H.esc(t.test)}</a>'
+        f"<ul>{''.join(f'<li>{H.esc(r)}</li>' for r in t.reasons[:3])}</ul></div>"
+        for t in tests
+    )
+    return (
+        '<h2 class="tests">Recorded tests <span class="small">(eft evaluate, eft diagnose)'
+        f'</span></h2><div class="verdicts">{cards}</div>'
+    )
+
+
+def _verdict_html(
+    verdicts: list[CommandVerdict], found: list[Finding], tests: list[TestVerdict] = ()
+) -> str:
     def warned(v: CommandVerdict) -> str:
         steps = {f"{kind}/{v.command}" for kind in ("commands", "check", "rehearse")}
         n = sum(f.step in steps and f.level in ("error", "warning") for f in found)
@@ -168,12 +190,16 @@ def _verdict_html(verdicts: list[CommandVerdict], found: list[Finding]) -> str:
         cards = '<div class="card not-checked"><span class="word">NO COMMANDS</span></div>'
     counts = {lv: sum(f.level == lv for f in found) for lv in LEVELS}
     worst = "no-go" if any(v.word != "GO" for v in verdicts) or not verdicts else "go"
+    failed = sum(t.word != "PASS" for t in tests)
+    tested = "none" if not tests else ("fail" if failed else "pass")
+    evaluated = f"{len(tests)} test(s) evaluated, {failed} failed; " if tests else ""
     return (
-        f'<section id="verdict" data-verdict="{worst}"><h2>Go / no-go of each command '
-        '<span class="small">(eft check)</span></h2>'
-        f'<div class="verdicts">{cards}</div><p class="small">'
-        f"{counts['error']} error(s), {counts['warning']} warning(s) in the campaign: "
-        '<a href="#warnings">warnings</a> &middot; <a href="#testlog">test log</a></p></section>'
+        f'<section id="verdict" data-verdict="{worst}" data-tests="{tested}"><h2>Go / no-go '
+        'of each command <span class="small">(eft check)</span></h2>'
+        f'<div class="verdicts">{cards}</div>{_tests_html(list(tests))}<p class="small">'
+        f"{evaluated}{counts['error']} error(s), {counts['warning']} warning(s) in the "
+        'campaign: <a href="#warnings">warnings</a> &middot; <a href="#testlog">test log</a>'
+        "</p></section>"
     )
 
 
@@ -350,12 +376,13 @@ def _provenance_html(v: Version, camp: Campaign) -> str:
     )
 
 
-def _recorded_png(v: Version, base: Path | None) -> bytes | None:
+def _recorded_png(v: Version, base: Path | None, suffix: str = "") -> bytes | None:
     """The PNG the step's command wrote (``--plot``), when the version records exactly one
-    and the file still has the recorded SHA-256 (else ``None``: the report draws it)."""
+    (whose name ends with ``suffix``) and the file still has the recorded SHA-256 (else
+    ``None``: the report draws it)."""
     import hashlib
 
-    pngs = [o for o in v.outputs if o.path.lower().endswith(".png")]
+    pngs = [o for o in v.outputs if o.path.lower().endswith(suffix or ".png")]
     if len(pngs) != 1:
         return None
     p = v.resolve(pngs[0].path, base)
@@ -371,18 +398,21 @@ def _figures(
 ) -> tuple[str, int, list[Finding]]:
     """The section's figures as embedded PNGs; a figure that fails is an error shown.
 
-    The one figure of a step whose command wrote it (``--plot``, recorded with its SHA-256)
-    is that file, unchanged: the same function drew it from the same result.  Otherwise
+    A figure of a step whose command wrote it (``--plot``, recorded with its SHA-256) is
+    that file, unchanged: the same function drew it from the same result (the one PNG of a
+    one-figure section, else the PNG named as its :attr:`FigureSpec.output`).  Otherwise
     (or with ``redraw``) it is drawn from the result read back from the campaign file.
     """
     from .plots import png_bytes
 
     html, n, found = "", 0, []
-    if len(sec.figures) == 1 and not redraw:
-        png = _recorded_png(camp.versions[step], camp.base)
-        if png is not None:
-            return H.image(png, sec.figures[0].caption), 1, []
     for spec in sec.figures:
+        if not redraw and (len(sec.figures) == 1 or spec.output):
+            png = _recorded_png(camp.versions[step], camp.base, spec.output)
+            if png is not None:
+                html += H.image(png, spec.caption)
+                n += 1
+                continue
         try:
             fig = spec.draw(result, step, camp)
             png = png_bytes(fig)
@@ -396,9 +426,22 @@ def _figures(
     return html, n, found
 
 
-def _badge(v: Version, step: str, camp: Campaign, found: list[Finding]) -> tuple[str, str]:
+def _badge(
+    v: Version, step: str, camp: Campaign, found: list[Finding], sec: Section | None = None
+) -> tuple[str, str]:
     """The section's status and badge: never green beside something that fails or warns."""
     levels = {f.level for f in found if f.step == step}
+    result = camp.result(step)
+    if sec is not None and sec.verdict is not None and result is not None:
+        # a step with a pass/fail of its own (an evaluated test) wears it
+        passed = bool(sec.verdict(result))
+        status = "ok" if passed else "error"
+        if "error" in levels or v.status == "failed":
+            status = "failed" if v.status == "failed" else "error"
+        elif "warning" in levels and status == "ok":
+            status = "warning"
+        word = "PASS" if passed else "FAIL"
+        return status, f'<span class="badge {status}">{word}</span>'
     if step.startswith(("check/", "commands/")):
         # a check, and the command it checks, wear the command's go/no-go
         name = step.split("/", 1)[1]
@@ -471,8 +514,9 @@ def _section(
                 f'<p>Go/no-go (eft check): <a href="#{_slug(verdict.step)}">'
                 f"<b>{H.esc(verdict.word)}</b></a></p>"
             )
-    body += figures + recorded_html(v, result) + tables_html(v) + _provenance_html(v, camp)
-    status, badges = _badge(v, step, camp, found)
+    tables = tables_html(v) if sec is None or sec.tables else ""
+    body += figures + recorded_html(v, result) + tables + _provenance_html(v, camp)
+    status, badges = _badge(v, step, camp, found, sec)
     html = (
         f'<section class="step" id="{sid}" data-step="{H.esc(step)}" data-status="{H.esc(status)}">'
         f'<h2>{H.esc(title)} <span class="small">({H.esc(step)})</span>{badges}</h2>{body}</section>'
@@ -560,8 +604,12 @@ def build_report(
         f"campaign file {H.esc(store)} &middot; generated {H.esc(utc_now())} by eftcli {H.esc(__version__)}"
         f" &middot; {len(versions)} steps recorded &middot; units: kip, in, s, ksi, in^3/s"
     )
-    doc = H.page(name, meta, _verdict_html(verdicts, found), nav, testlog + warn + "".join(parts))
-    return Report(doc, tuple(verdicts), tuple(summaries), tuple(found), str(store))
+    tests = test_verdicts(camp)
+    first = _verdict_html(verdicts, found, tests)
+    doc = H.page(name, meta, first, nav, testlog + warn + "".join(parts))
+    return Report(
+        doc, tuple(verdicts), tuple(summaries), tuple(found), str(store), tests=tuple(tests)
+    )
 
 
 __all__ = [

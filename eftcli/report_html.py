@@ -26,10 +26,11 @@ th{background:#eee} td.num{text-align:right;font-family:DejaVu Sans Mono,monospa
 .card{border:2px solid #777;border-radius:.4em;padding:.35em .7em;min-width:17em;max-width:29em;flex:1}
 .card .word{font-size:1.55em;font-weight:bold;letter-spacing:.03em}
 .card .cmd{font-weight:bold;margin-left:.4em} .card ul{margin:.2em 0 0 1.1em;padding:0;font-size:.85em}
-.card.go{border-color:#2a7a2a} .card.go .word{color:#2a7a2a}
+.card.go,.card.pass{border-color:#2a7a2a} .card.go .word,.card.pass .word{color:#2a7a2a}
 .card.marginal{border-color:#c77700;background:#fff6e6} .card.marginal .word{color:#a35f00}
-.card.no-go{border-color:#b00020;background:#fdecef} .card.no-go .word{color:#b00020}
-.card.not-checked,.card.re-check{border-color:#777;background:#f2f2f2} .card.not-checked .word,.card.re-check .word{color:#444}
+.card.no-go,.card.fail{border-color:#b00020;background:#fdecef} .card.no-go .word,.card.fail .word{color:#b00020}
+.card.not-checked,.card.re-check,.card.not-evaluated{border-color:#777;background:#f2f2f2} .card.not-checked .word,.card.re-check .word,.card.not-evaluated .word{color:#444}
+#verdict h2.tests{font-size:1em;margin:.7em 0 .3em}
 td.pass{color:#2a7a2a;font-weight:bold} td.fail{color:#b00020;font-weight:bold} td.marg{color:#a35f00;font-weight:bold}
 td.blank{min-width:12em;border-bottom:1px solid #333} .sign td{height:2.2em}
 ul.warnings li{margin:.2em 0} li.error{color:#b00020;font-weight:bold} li.warning{color:#8a4b00} li.info{color:#333}

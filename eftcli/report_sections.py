@@ -8,8 +8,9 @@ thesis source) and its figures - the very functions the commands' ``--plot`` dra
 (:mod:`eftcli.plots`).  Steps of the campaign file no section names get a generic section
 at the end.
 
-A new kind of step plugs its section in with one declaration, e.g. the evaluation of a
-recorded test (``eft evaluate``, step ``evaluate/<test>``) under a "Tests" heading::
+A new kind of step plugs its section in with one declaration, as the evaluation of a
+recorded test (``eft evaluate``, step ``evaluate/<test>``) does under the "Tests" heading
+(:mod:`eftcli.report_tests`)::
 
     from eftcli.report_sections import FigureSpec, Section, register_section
 
@@ -17,9 +18,11 @@ recorded test (``eft evaluate``, step ``evaluate/<test>``) under a "Tests" headi
         Section(
             "evaluate/*",
             "Evaluated test",
-            result=Evaluation,                      # read with Evaluation.from_version
             body=evaluation_html,                   # (result, step, campaign) -> HTML
-            figures=(FigureSpec(tracking_figure_of, "Force against command (Fig. 6.14)"),),
+            figures=(FigureSpec(tracking_figure_of, "Force against command (Fig. 6.14)",
+                                output="_tracking.png"),),
+            assess=evaluation_findings,             # (result, step, campaign) -> findings
+            verdict=lambda ev: ev.verdict == "pass",
             group="Tests",
         )
     )
@@ -46,10 +49,17 @@ from .store import Version
 
 @dataclass(frozen=True)
 class FigureSpec:
-    """One figure of a section: ``draw(result, step, campaign)`` returns a matplotlib Figure."""
+    """One figure of a section: ``draw(result, step, campaign)`` returns a matplotlib Figure.
+
+    ``output``: how the name of the PNG file the step's command drew of it ends (e.g.
+    ``"_tracking.png"``), for a section of several figures; the report embeds that file
+    while it has the SHA-256 recorded with the step (the one PNG of a one-figure section
+    needs no name).
+    """
 
     draw: Callable[[Any, str, Campaign], Any]
     caption: str
+    output: str = ""
 
 
 @dataclass(frozen=True)
@@ -74,6 +84,12 @@ class Section:
         (besides the rules of :mod:`eftcli.report_findings`).
     group : str
         A heading of the navigation the section belongs under (e.g. ``"Tests"``).
+    verdict : callable, optional
+        ``verdict(result) -> bool``: the step's own pass/fail, worn as its badge (PASS or
+        FAIL; a PASS with findings of its own is amber, never green).
+    tables : bool
+        Show the version's recorded tables (their first rows) below the figures; ``False``
+        where the tables are the figures' data (the ratio curves of a test).
     """
 
     pattern: str
@@ -83,6 +99,8 @@ class Section:
     figures: tuple[FigureSpec, ...] = ()
     assess: Callable[[Any, str, Campaign], list[Finding]] | None = None
     group: str = ""
+    verdict: Callable[[Any], bool] | None = None
+    tables: bool = True
 
     def matches(self, step: str) -> bool:
         """Whether the section shows ``step``."""

@@ -56,8 +56,10 @@ class Equipment(Result):
 
 
 @dataclass(frozen=True)
-class TestLog(Result):
-    """The ``[campaign]`` table: the test log's header (empty text: not given)."""
+class TestHeader(Result):
+    """What a test log writes at the head of a test (empty text: not given): the fields
+    that a campaign's ``[campaign]`` table (:class:`TestLog`) and a recorded test's test
+    file (:class:`eftcli.posttest.recorded.TestInfo`) share."""
 
     __test__ = False  # not a pytest test class despite its name
 
@@ -65,7 +67,6 @@ class TestLog(Result):
     date: str = quantity("", "", "date of the test", default="")
     operator: str = quantity("", "", "who runs the test", default="")
     specimen: str = quantity("", "", "what is tested", default="")
-    laboratory: str = quantity("", "", "where", default="")
     supply_pressure: float | None = quantity(
         "ksi", "Section 7.1.2", "supply pressure measured before the test", default=None
     )
@@ -73,6 +74,15 @@ class TestLog(Result):
         "", "Appendix 6", "SHA-256 of the eft_nonlinear.h compiled into the DSP program", default=""
     )
     notes: str = quantity("", "", "free text", default="")
+
+
+@dataclass(frozen=True)
+class TestLog(TestHeader):
+    """The ``[campaign]`` table: the test log's header (empty text: not given)."""
+
+    __test__ = False  # not a pytest test class despite its name
+
+    laboratory: str = quantity("", "", "where", default="")
     equipment: tuple[Equipment, ...] = quantity("", "", "the equipment, one item each", default=())
     source: str = quantity("", "", "the file the table was read from", default="")
 
@@ -174,4 +184,4 @@ def read_test_log(path: str | os.PathLike[str]) -> TestLog:
     return campaign_log(data.get("campaign", {}), f"{path}: [campaign]", source=str(path))
 
 
-__all__ = ["Equipment", "TestLog", "campaign_log", "read_test_log"]
+__all__ = ["Equipment", "TestHeader", "TestLog", "campaign_log", "read_test_log"]

@@ -2,15 +2,18 @@
 
 A third pipeline is made the way the README tells a lab to add a specimen - copy
 pipelines/sdof-cart/pipeline.toml and edit values - in a temporary directory, with its lab
-runs made by `eft run <pipeline> --sample-data`, and run end to end.  On copies of that
-built campaign:
+runs made by `eft run <pipeline> --sample-data`, and run end to end (a new specimen has no
+recorded test yet: its copy leaves out the shakedown stage, which is optional).  On copies
+of that built campaign:
 
 * a second run runs nothing and says so;
 * changing one input re-runs only the steps that read it (and the report);
 * changing one option in pipeline.toml re-runs that step and what reads its outputs;
 * a failing capacity check (exit 1) stops what is downstream of it and removes the
-  outputs of earlier runs there;
-* ``-j 2`` runs independent steps at once with the same results.
+  outputs of earlier runs there, but the report still runs and leads with the NO-GO;
+* ``-j 2`` runs independent steps at once with the same results;
+* the shakedown stage added (the shipped recorded sweep) runs only its own steps, and its
+  evaluation and diagnosis are in the campaign file and the report.
 """
 
 from __future__ import annotations
@@ -40,6 +43,15 @@ def _edit(text: str, old: str, new: str) -> str:
     return text.replace(old, new)
 
 
+def without_tests(text: str) -> str:
+    """A pipeline file without its shakedown stage: the shakedown command and [tests]."""
+    text = re.sub(r"\n\[commands\.shakedown\]\n.*?(?=\n\[)", "\n", text, flags=re.S)
+    text = re.sub(r"\n\[tests\.[^\]]+\]\n.*?(?=\n\[)", "\n", text, flags=re.S)
+    text = re.sub(r"\n\[diagnose\]\n.*?(?=\n\[)", "\n", text, flags=re.S)
+    assert "[tests." not in text and "[commands.shakedown]" not in text, text
+    return text
+
+
 def make_lab(root: Path) -> Path:
     """A new specimen's pipeline: the sdof-cart file copied, paths and a few values edited."""
     pipe = root / "pipelines" / "lab3"
@@ -47,14 +59,14 @@ def make_lab(root: Path) -> Path:
     data = root / "data"
     data.mkdir()
     shutil.copy(CART / "system.toml", pipe / "system.toml")
-    shutil.copy(REPO / "sample_data" / "synthetic_record.at2", data / "record.at2")
+    shutil.copy(REPO / "sample_data" / "elcentro.at2", data / "record.at2")
     shutil.copy(REPO / "sample_data" / "sdof-cart" / "table_4_2_flow.csv", data / "table.csv")
-    text = (CART / "pipeline.toml").read_text()
+    text = without_tests((CART / "pipeline.toml").read_text())
     text = _edit(text, "../../sample_data/sdof-cart/table_4_2_flow.csv", "../../data/table.csv")
     text = _edit(text, "../../sample_data/sdof-cart/", "../../data/")
-    text = _edit(text, "../../sample_data/synthetic_record.at2", "../../data/record.at2")
+    text = _edit(text, "../../sample_data/elcentro.at2", "../../data/record.at2")
     text = _edit(text, "duration = 100\n", "duration = 12\n")  # a shorter valve sweep
-    text = _edit(text, "end = 21\n", "end = 6\n")  # shorter commands
+    text = _edit(text, "end = 15\n", "end = 6\n")  # shorter commands
     text = _edit(text, "duration = 32\n", "duration = 5\n")
     (pipe / "pipeline.toml").write_text(text)
     return pipe
@@ -69,7 +81,7 @@ def eft(*args: str) -> tuple[int, str]:
 
 def ran(output: str) -> set[str]:
     """The steps a run ran: the `[step] eft ...` line each prints."""
-    return set(re.findall(r"^\[([a-z/_.-]+)\] eft ", output, re.M))
+    return set(re.findall(r"^\[([a-z0-9/_.-]+)\] eft ", output, re.M))
 
 
 @pytest.fixture(scope="module")
@@ -125,7 +137,7 @@ def _plan_tasks():
 
 def would_run(output: str) -> set[str]:
     """The steps a dry run lists."""
-    return set(re.findall(r"^would run \[([a-z/_.-]+)\]", output, re.M))
+    return set(re.findall(r"^would run \[([a-z0-9/_.-]+)\]", output, re.M))
 
 
 def test_changed_input_reruns_only_the_steps_that_read_it(lab: Path) -> None:
@@ -198,15 +210,41 @@ def test_failing_capacity_check_stops_what_is_downstream(lab: Path) -> None:
     )
     b = lab / "build" / "lab3"
     assert (b / "rehearse" / "sweep.h5").is_file() and (b / "report.html").is_file()
+    before = (b / "report.html").stat().st_mtime_ns
     code, out = eft("run", "lab3")
-    assert code == 1, out
-    assert "[check/sweep] a capacity limit is exceeded: the chain stops here" in out
-    assert ran(out) == {"commands/sweep", "check/sweep"}
+    assert code == 1, out  # `make demo` exits 1
+    assert (
+        "[check/sweep] a capacity limit is exceeded: the steps downstream of it are not run "
+        "(the report still is)" in out
+    )
+    assert ran(out) == {"commands/sweep", "check/sweep", "report"}
     assert (b / "commands" / "sweep.txt").is_file()  # upstream of the check: produced
     # outputs of the earlier, passing run downstream of the check are gone
-    for gone in ("rehearse/sweep.h5", "rehearse/sweep.png", "report.html", "eft_nonlinear.h"):
+    not_run = ("export/header", "design/compensation", "export/compensator", "rehearse/sweep")
+    for gone in ("rehearse/sweep.h5", "rehearse/sweep.png", "eft_nonlinear.h"):
         assert not (b / gone).exists(), gone
+    assert not any((b / "compensator").iterdir())
     assert (b / "rehearse" / "record.h5").is_file()  # not downstream of check/sweep
+    # each step not run is recorded as such, with the failure that stopped it
+    versions = store.current_versions(b / "campaign.h5")
+    for step in not_run:
+        assert versions[step].status == "missing", step
+        assert versions[step].note == "not run: check/sweep failed (exit 1)", step
+    assert versions["rehearse/record"].status == "ok"
+    # the report is new, and its first screen says NO-GO for the sweep
+    assert (b / "report.html").stat().st_mtime_ns > before
+    page = (b / "report.html").read_text()
+    first = page[: page.index("<nav>")]
+    assert 'data-verdict="no-go"' in first
+    assert re.search(r'data-word="NO-GO"><span class="word">NO-GO</span><a [^>]*>sweep<', first)
+    for step in not_run:
+        assert re.search(
+            rf'data-step="{step}" data-status="not run">.*?not run</b>: not run: check/sweep '
+            r"failed \(exit 1\)",
+            page,
+            re.S,
+        ), step
+    assert "report: build/lab3/report.html" in out
     v = store.read_version(b / "campaign.h5", "check/sweep")
     assert v.status == "failed" and v.result["verdict"] == "fail"
     assert "--flow build/lab3/flow.csv" in v.command_line
@@ -218,6 +256,68 @@ def test_failing_capacity_check_stops_what_is_downstream(lab: Path) -> None:
     code, out = eft("run", "lab3", "check", "--dry-run")
     assert "would run [check/sweep]: its last run failed" in out
     assert eft("run", "lab3", "check")[0] == 1
+
+
+SHAKEDOWN = f"""
+[commands.shakedown]
+amplitude = 0.5
+f-max = 10
+duration = 32
+dt = 0.002
+
+[tests.shakedown-01]
+recorded = "{REPO}/sample_data/sdof-cart/shakedown.csv"
+command = "shakedown"
+test-file = "{REPO}/sample_data/sdof-cart/shakedown.toml"
+diagnose = true
+
+[diagnose]
+workers = 1
+"""
+
+
+def test_shakedown_stage_is_evaluated_diagnosed_and_reported(lab: Path) -> None:
+    """The shipped shakedown (a 0.5 kip sweep, the DSP compiled for 3 ms against the
+    valve's 5.2 ms) added to the third pipeline: only its own steps run, the evaluation
+    fails near f_n, the diagnosis names the delay, and both are in the report."""
+    toml = lab / "pipelines" / "lab3" / "pipeline.toml"
+    toml.write_text(toml.read_text() + SHAKEDOWN)
+    code, out = eft("run", "lab3")
+    assert code == 0, out  # a failed evaluation is a finding, not a failed step
+    stage = {"test/shakedown-01", "evaluate/shakedown-01", "diagnose/shakedown-01"}
+    shakedown = {"commands/shakedown", "check/shakedown", "rehearse/shakedown"}
+    assert ran(out) == stage | shakedown | {"report"}
+    camp = lab / "build" / "lab3" / "campaign.h5"
+    ev = read_result(camp, "evaluate/shakedown-01")
+    assert ev.verdict == "fail" and ev.max_ratio > 1.1 > 0.9 > ev.min_ratio  # Fig. 6.40's 3 ms
+    assert [c.name for c in ev.checks if not c.ok] == [
+        "smallest 0.1-Hz ratio near f_n",
+        "largest 0.1-Hz ratio near f_n",
+    ]
+    dg = read_result(camp, "diagnose/shakedown-01")
+    assert [f.cause for f in dg.findings] == ["delay_undercompensated"]
+    assert dg.fitted.servovalve_delay_ms == pytest.approx(5.2, abs=0.5)  # the truth: 5.2 ms
+    v = store.read_version(camp, "evaluate/shakedown-01")
+    assert sorted(Path(o.path).name for o in v.outputs) == [
+        "evaluation.json",
+        "evaluation_force_velocity.png",
+        "evaluation_response.png",
+        "evaluation_tracking.png",
+    ]
+    page = (lab / "build" / "lab3" / "report.html").read_text()
+    first = page[: page.index("<nav>")]
+    assert 'data-tests="fail"' in first and "1 test(s) evaluated, 1 failed" in first
+    assert re.search(
+        r'data-word="FAIL"><span class="word">FAIL</span><a [^>]*>shakedown-01<', first
+    )
+    assert "diagnosis: delay_undercompensated (servovalve.delay 0.003 -&gt; " in first
+    section = page.split('data-step="evaluate/shakedown-01"', 1)[1].split("</section>", 1)[0]
+    assert (
+        section.startswith(' data-status="error">') and '<span class="badge error">FAIL' in section
+    )
+    assert section.count("<img ") == 3
+    code, out = eft("run", "lab3")
+    assert code == 0 and ran(out) == set()
 
 
 def test_list_shows_each_step_with_its_status(lab: Path) -> None:
@@ -246,10 +346,20 @@ def test_shipped_pipelines_plan_the_readme_command_lines(monkeypatch: pytest.Mon
         "--stiffness-from build/plan-test/stiffness.json" in out
     )
     assert (
-        "eft make-command sample_data/synthetic_record.at2 --config pipelines/sdof-cart/system.toml "
-        "--pga 0.2 --start 1 --end 21" in out
+        "eft make-command sample_data/elcentro.at2 --config pipelines/sdof-cart/system.toml "
+        "--pga 0.2 --start 0 --end 15" in out
     )
-    assert "17 of 17 steps would run" in out
+    # the shakedown stage: the recorded sweep against the [commands] entry it played
+    assert (
+        "eft diagnose sample_data/sdof-cart/shakedown.csv --command "
+        "build/plan-test/commands/shakedown.txt --config pipelines/sdof-cart/system.toml "
+        "--test-file sample_data/sdof-cart/shakedown.toml --test-id shakedown-01 --flow "
+        "build/plan-test/flow.csv --proposed-dir build/plan-test/tests/shakedown-01 "
+        "--workers 1 --out build/plan-test/tests/shakedown-01/diagnosis.json" in out
+    )
+    assert "eft evaluate sample_data/sdof-cart/elcentro_test.csv --command build/plan-test/" in out
+    assert "would run [diagnose/elcentro-01]" not in out  # diagnose = true: the shakedown only
+    assert "25 of 25 steps would run" in out
     assert not (REPO / "build" / "plan-test").exists()
     code, out = eft("run", "one-story", "--dry-run", "--build", "build/plan-test")
     assert code == 0 and "--pga 0.29" in out and "--weight 9.61 --fit-mass" in out
@@ -275,6 +385,16 @@ def test_registry_lists_every_make_target() -> None:
         (("area = 12.73", "out = 'x.csv'"), r"out: set by the pipeline itself"),
         (("static-load = ", "static-loads = "), r"\[runs\] static-loads: unknown run"),
         (('system = "system.toml"', 'system = "none.toml"'), r"system file none.toml .* not found"),
+        (
+            ('command = "shakedown"', 'command = "shakedwn"'),
+            r"step test/shakedown-01 needs commands/shakedwn, which this pipeline does not make",
+        ),
+        (
+            ("\ndiagnose = true\n", "\ndiagnose = true\nrecord = 'x.csv'\n"),
+            r"\[tests.shakedown-01\]: unknown key 'record'; keys: command, diagnose, recorded, "
+            "test-file",
+        ),
+        (('test-file = "../../sample_data/sdof-cart/shakedown.toml"\n', ""), r"needs test-file"),
     ],
 )
 def test_pipeline_file_errors_name_the_file_and_key(tmp_path, monkeypatch, edit, message) -> None:

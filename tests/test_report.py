@@ -85,8 +85,12 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Lab:
     text = (
         (CART / "pipeline.toml").read_text().replace("../../sample_data/", f"{REPO}/sample_data/")
     )
-    text = _edit(text, "end = 21\n", "end = 6\n")
-    text = _edit(text, "duration = 32\n", "duration = 6\n")
+    # the 2-kip sweep shorter; the record and the shakedown sweep as their recorded tests
+    text = _edit(
+        text,
+        "amplitude = 2.0\nf-max = 10\nduration = 32\n",
+        "amplitude = 2.0\nf-max = 10\nduration = 6\n",
+    )
     text = re.sub(r"\n\[campaign\]\n.*?\nspecimen = [^\n]*\n", "\n", text, flags=re.S)  # ours below
     assert "[campaign]" not in text and "[synth.valve-sweep]" in text
     (pipe / "pipeline.toml").write_text(text + CAMPAIGN.format(sha="0" * 64))
@@ -100,7 +104,9 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Lab:
         (pipe / "pipeline.toml").write_text(text + CAMPAIGN.format(sha="0" * 64))
         code, out = eft("run", "cart")
         assert code == 1 and "[check/big] a capacity limit is exceeded" in out, out
-        assert not (root / "build/cart/report.html").exists()  # downstream of the check
+        # the report runs after the failed check, and leads with its NO-GO
+        assert "report: build/cart/report.html" in out
+        assert 'data-verdict="no-go"' in (root / "build/cart/report.html").read_text()
         code, out = eft(
             "report", "build/cart/campaign.h5", "--log", "pipelines/cart/pipeline.toml",
             "--out", "build/cart/nogo.html",
@@ -138,7 +144,14 @@ def test_first_screen_gives_the_verdict_of_each_command_with_its_reasons(lab, no
             r'data-word="([^"]+)"><span class="word">[^<]+</span><a[^>]*>([^<]+)</a>', verdict
         )
     }
-    assert cards == {"big": "NO-GO", "record": "GO", "sweep": "GO"}
+    assert cards == {
+        "big": "NO-GO",
+        "record": "GO",
+        "shakedown": "GO",
+        "sweep": "GO",
+        "elcentro-01": "PASS",  # the recorded tests, evaluated
+        "shakedown-01": "FAIL",
+    }
     for reason in check["reasons"][:2]:  # the check's own words, first screen
         assert html.escape(reason) in verdict
     # the verdict comes before the navigation, the test log and the warnings
@@ -297,15 +310,22 @@ def test_figures_are_the_commands_figures_and_every_one_is_drawn(lab, nogo) -> N
     for step in (
         "identify/valve", "identify/flow", "identify/stiffness", "identify/damping",
         "design/gain", "commands/record", "commands/sweep", "commands/big",
-        "rehearse/record", "rehearse/sweep",
+        "commands/shakedown", "rehearse/record", "rehearse/sweep", "rehearse/shakedown",
     ):  # fmt: skip
         assert sections[step][1].count("<img ") == 1, step
-    assert "rehearse/big" not in sections  # not run: downstream of the failed check
-    assert nogo.count("<img ") == 10 and "figure not drawn" not in nogo
+    assert sections["rehearse/big"][0] == "not run"  # downstream of the failed check
+    for step in ("evaluate/elcentro-01", "evaluate/shakedown-01"):
+        assert sections[step][1].count("<img ") == 3, step
+    assert sections["diagnose/shakedown-01"][1].count("<img ") == 1
+    assert nogo.count("<img ") == 12 + 2 * 3 + 1 and "figure not drawn" not in nogo
     # the figure of each step is the very file its command drew (--plot), unchanged
     import base64
 
-    for step, png in (("identify/valve", "valve.png"), ("rehearse/sweep", "rehearse/sweep.png")):
+    for step, png in (
+        ("identify/valve", "valve.png"),
+        ("rehearse/sweep", "rehearse/sweep.png"),
+        ("diagnose/shakedown-01", "tests/shakedown-01/diagnosis.png"),
+    ):
         src = re.search(r'src="data:image/png;base64,([^"]+)"', sections[step][1]).group(1)
         assert base64.b64decode(src) == (lab.build / png).read_bytes(), step
     # the table eft report prints says the same
@@ -415,26 +435,87 @@ def test_a_new_step_kind_plugs_in_with_one_section_declaration(lab, tmp_path: Pa
 
     camp = tmp_path / "c.h5"
     for name, r in (("one", _Evaluated(0.98, "pass")), ("two", _Evaluated(0.71, "fail"))):
-        store.record_result(camp, f"evaluate/{name}", **r.to_record().kwargs())
+        store.record_result(camp, f"inspect/{name}", **r.to_record().kwargs())
     declared = register_section(
         Section(
-            "evaluate/*",
-            "Evaluated test",
+            "inspect/*",
+            "Inspected test",
             result=_Evaluated,
             figures=(FigureSpec(figure, "ratio"),),
             assess=assess,
-            group="Tests",
+            group="Inspections",
         )
     )
     try:
+        with pytest.raises(Exception, match="declared twice"):
+            register_section(Section("inspect/*", "again"))
         rep = build_report(camp)
     finally:
         SECTIONS.remove(declared)
     status = {s.step: (s.status, s.figures) for s in rep.sections}
-    assert status["evaluate/one"] == ("ok", 1) and status["evaluate/two"] == ("error", 1)
-    assert rep.html.index('id="g-s-Tests"') < rep.html.index('data-step="evaluate/one"')
+    assert status["inspect/one"] == ("ok", 1) and status["inspect/two"] == ("error", 1)
+    assert rep.html.index('id="g-s-Inspections"') < rep.html.index('data-step="inspect/one"')
     assert '<td>ratio_fn</td><td class="num">0.71</td><td>-</td><td>Fig. 5.13</td>' in rep.html
-    assert any(f.step == "evaluate/two" and f.level == "error" for f in rep.findings)
+    assert any(f.step == "inspect/two" and f.level == "error" for f in rep.findings)
+
+
+def test_tests_sections_show_each_evaluated_test(lab, nogo) -> None:
+    """The Tests sections: the numbers and verdict of each evaluation as `eft evaluate` wrote
+    them, a FAIL badge (never green) beside the failed shakedown, its diagnosis with the
+    evidence and the ratio before and after the change, the command's own figures."""
+    import base64
+
+    from eftcli.report_html import fmt
+
+    sections = _sections(nogo)
+    ev = json.loads((lab.build / "tests/shakedown-01/evaluation.json").read_text())
+    status, inner = sections["evaluate/shakedown-01"]
+    assert ev["verdict"] == "fail" and status == "error"
+    assert '<span class="badge error">FAIL</span>' in inner and "badge ok" not in inner
+    for key in ("rms_tracking_error", "peak_tracking_error", "ratio_fn", "ratio_low",
+                "ratio_low_expected", "phase_fn", "peak_spool_measured"):  # fmt: skip
+        assert f'<td class="num">{fmt(ev[key])}</td>' in inner, key
+    disp = next(r for r in ev["responses"] if r["quantity_name"] == "displacement")
+    row = "".join(
+        f'<td class="num">{fmt(disp[k])}</td>'
+        for k in ("peak_measured", "peak_expected", "peak_simulated")
+    )
+    assert row in inner
+    failed = [c for c in ev["checks"] if not c["ok"]]
+    assert inner.count('<td class="fail">FAIL</td>') == len(failed) == 2
+    assert inner.count('<td class="pass">ok</td>') == len(ev["checks"]) - len(failed)
+    assert f'<td class="num">{fmt(ev["tail"]["frequency"])}</td>' in inner  # after the command
+    for name in ("tracking", "response", "force_velocity"):  # the files eft evaluate drew
+        png = (lab.build / f"tests/shakedown-01/evaluation_{name}.png").read_bytes()
+        assert base64.b64encode(png).decode() in inner, name
+    good = sections["evaluate/elcentro-01"]
+    assert good[0] == "ok" and '<span class="badge ok">PASS</span>' in good[1]
+    # the diagnosis: the finding, its evidence, the proposed change, the ratio before/after
+    dg = json.loads((lab.build / "tests/shakedown-01/diagnosis.json").read_text())
+    status, inner = sections["diagnose/shakedown-01"]
+    (finding,) = dg["findings"]
+    assert finding["cause"] == "delay_undercompensated" and status == "warning"
+    assert html.escape(finding["evidence"]) in inner
+    assert f"<td>{fmt(finding['current'], 5)} -&gt; {fmt(finding['proposed'], 5)}</td>" in inner
+    for r in dg["ratios"]:
+        assert f'<td>{r["label"]}</td><td class="num">{fmt(r["ratio_fn"])}</td>' in inner
+    assert "No file proposed" in inner and dg["proposed_files"] == {}
+    # the warnings list both, errors first
+    messages = [(f.level, f.step) for f in _findings(nogo)]
+    assert ("error", "evaluate/shakedown-01") in messages
+    assert ("warning", "diagnose/shakedown-01") in messages
+    # drawn again from the campaign file (--redraw): the same figures, none missing
+    rep = build_report(lab.store, redraw=True)
+    counts = {s.step: s.figures for s in rep.sections}
+    assert counts["evaluate/shakedown-01"] == 3 and counts["diagnose/shakedown-01"] == 1
+    assert not any("figure not drawn" in f.message for f in rep.findings)
+
+
+def _findings(page: str):
+    from eftcli.report_findings import Finding
+
+    items = re.findall(r'<li class="(error|warning|info)">[^:]+: \[([^\]]+)\] ', page)
+    return [Finding(level, step, "") for level, step in items]
 
 
 def test_findings_from_real_outputs(lab, tmp_path: Path) -> None:

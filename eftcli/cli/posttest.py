@@ -479,27 +479,21 @@ def evaluate(
         note(n)
     write_result(out, d, force)
     if plots:
-        from ..plots.posttest import (
-            force_velocity_figure,
-            response_figure,
-            tracking_figure,
-            write_png,
-        )
+        from ..plots import save_figure
+        from ..plots.posttest import force_velocity_figure, response_figure, tracking_figure
 
         title = f"{rec.test_id}: {rec.settings.compensation} compensation"
-        for fig, path in zip(
-            (
-                tracking_figure(ev, title),
-                response_figure(ev, title),
-                force_velocity_figure(ev, cfg, curve, title),
-            ),
-            plots,
-            strict=True,
+        for draw, path in zip(
+            (tracking_figure, response_figure, force_velocity_figure), plots, strict=True
         ):
-            write_png(fig, path, force)
+            save_figure(draw(ev, title), path, force)
             note(f"figure {path}")
     record_step(
-        store, f"evaluate/{rec.test_id}", d, units, [test, command, config, flow, test_file]
+        store,
+        f"evaluate/{rec.test_id}",
+        ev,
+        inputs=[test, command, config, flow, test_file],
+        outputs=[out, *plots],
     )
     if strict and ev.verdict != "pass":
         from .exit_codes import EXIT_LIMIT
@@ -573,17 +567,26 @@ def diagnose(
     with _progress_bar(progress) as tick:
         dg = diagnose_test(rec, cfg, flow=curve, workers=workers, progress=tick)
     _show_diagnosis(dg)
-    files = _write_proposals(dg, config, flow, new_config, new_flow, force)
+    files, diffs = _write_proposals(dg, config, flow, new_config, new_flow, force)
     d = dg.to_dict()
     d["proposed_files"] = {k: str(v) for k, v in files.items()}
+    d["proposed_diffs"] = diffs
     write_result(out, d, force)
     if plot is not None:
-        from ..plots.posttest import diagnosis_figure, write_png
+        from ..plots import save_figure
+        from ..plots.posttest import diagnosis_figure
 
-        write_png(diagnosis_figure(dg, f"{rec.test_id}: diagnosis"), plot, force)
+        save_figure(diagnosis_figure(dg, f"{rec.test_id}: diagnosis"), plot, force)
         note(f"figure {plot}")
+    rec_ = dg.to_record()
     record_step(
-        store, f"diagnose/{rec.test_id}", d, dg.units(), [test, command, config, flow, test_file]
+        store,
+        f"diagnose/{rec.test_id}",
+        {**rec_.result, "proposed_files": d["proposed_files"], "proposed_diffs": diffs},
+        rec_.units,
+        [test, command, config, flow, test_file],
+        rec_.tables,
+        outputs=[out, plot, *files.values()],
     )
 
 
@@ -692,16 +695,19 @@ def _show_diagnosis(dg) -> None:
 def _write_proposals(
     dg, config: Path, flow: Path | None, new_config: Path, new_flow: Path | None, force: bool
 ):
-    """Write the proposed system file / flow table and print their diffs."""
+    """Write the proposed system file / flow table and print their diffs; returns the files
+    written and their diffs against the old ones (by ``"system"`` / ``"flow"``)."""
     from ..fileio import write_text
     from ..posttest.proposal import proposed_flow_text, proposed_system_text, unified_diff
 
     files: dict[str, Path] = {}
+    diffs: dict[str, str] = {}
     if dg.proposed_changes:
         text = proposed_system_text(config, dg.proposed_changes)
         write_text(new_config, text, force)
         files["system"] = new_config
-        typer.echo(unified_diff(config, text, new_config))
+        diffs["system"] = unified_diff(config, text, new_config)
+        typer.echo(diffs["system"])
     if dg.flow_scale_proposed != 1.0:
         if flow is None:
             note(
@@ -713,7 +719,8 @@ def _write_proposals(
             assert new_flow is not None
             write_text(new_flow, text, force)
             files["flow"] = new_flow
-            typer.echo(unified_diff(flow, text, new_flow))
+            diffs["flow"] = unified_diff(flow, text, new_flow)
+            typer.echo(diffs["flow"])
     if dg.command_factor_proposed != 1.0:
         note(
             f"proposed command factor x{dg.command_factor_proposed:.4g}: the DSP's cmd factor "
@@ -726,7 +733,7 @@ def _write_proposals(
             note(
                 f"simulated ratio near f_n: {dg.ratios[0].ratio_fn:.4g} (test) -> {r.ratio_fn:.4g} (with the change)"
             )
-    return files
+    return files, diffs
 
 
 # -- eft actuator-effect -------------------------------------------------------------------
@@ -814,9 +821,10 @@ def actuator_effect(
     d = res.to_dict()
     write_result(out, d, force)
     if plot is not None:
-        from ..plots.posttest import actuator_figure, write_png
+        from ..plots import save_figure
+        from ..plots.posttest import actuator_figure
 
-        write_png(
+        save_figure(
             actuator_figure(res, f"{test.name}: actuator attached, zero command"), plot, force
         )
         note(f"figure {plot}")
@@ -922,7 +930,8 @@ def compare(
         note(f"base shear ({k}): {v}")
     write_result(out, res.to_dict(), force)
     if plot is not None:
-        from ..plots.posttest import compare_figure, write_png
+        from ..plots import save_figure
+        from ..plots.posttest import compare_figure
 
-        write_png(compare_figure(res, f"{eft_test.name} vs {table_test.name}"), plot, force)
+        save_figure(compare_figure(res, f"{eft_test.name} vs {table_test.name}"), plot, force)
         note(f"figure {plot}")

@@ -48,6 +48,8 @@ def report(
     write_text(out, rep.html, overwrite=force)
     for v in rep.verdicts:
         note(f"{v.command}: {v.word}" + "".join(f"\n  {r}" for r in v.reasons[:2]))
+    for t in rep.tests:
+        note(f"test {t.test}: {t.word}" + "".join(f"\n  {r}" for r in t.reasons[:3]))
     print_table(
         f"{out}: {len(rep.sections)} sections",
         [(s.step, s.status, s.figures) for s in rep.sections],

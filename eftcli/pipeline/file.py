@@ -20,6 +20,12 @@ list).  Paths are relative to the pipeline file.  Layout::
     [commands.sweep]                       # no record: eft make-sweep ...
     amplitude = 2.0
 
+    [tests.shakedown-01]                   # a recorded test (optional): eft test import,
+    recorded = "...shakedown.csv"          # eft evaluate (and eft diagnose) against the
+    command = "shakedown"                  # [commands] entry it played
+    test-file = "...shakedown.toml"
+    diagnose = true
+
     [identify.valve]                       # the options of each step, by step name
     f-max = 50
     [check]                                # options of every command's check
@@ -78,6 +84,9 @@ class Pipeline:
         ``{key: [absolute paths]}`` of the ``[runs]`` table (one path or a list each).
     commands : dict
         ``{name: entry}`` of the ``[commands]`` table (entry: option -> value).
+    tests : dict
+        ``{test id: entry}`` of the ``[tests]`` table: the recorded tests (none: the
+        pipeline ends with the rehearsals).
     options : dict
         ``{dotted table: {option: value}}`` of the step option tables (``"identify.valve"``).
     synth : dict
@@ -94,6 +103,7 @@ class Pipeline:
     options: dict[str, dict[str, Any]] = field(default_factory=dict)
     synth: dict[str, dict[str, Any]] = field(default_factory=dict)
     campaign: Any = None
+    tests: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def directory(self) -> Path:
@@ -103,6 +113,10 @@ class Pipeline:
     def resolve(self, value: str | os.PathLike[str]) -> Path:
         """A path written in the pipeline file, as an absolute path."""
         return _resolve(self.directory, value)
+
+    def entries(self, table: str | None) -> dict[str, dict[str, Any]]:
+        """The entries of a per-item table (``"commands"`` or ``"tests"``) by name."""
+        return {"commands": self.commands, "tests": self.tests}.get(table or "", {})
 
     def step_options(self, table: str | None) -> dict[str, Any]:
         """The options of a step's table (empty when the file has none)."""
@@ -115,6 +129,14 @@ def _option_tables() -> set[str]:
 
 def _runs_keys() -> set[str]:
     return {k for s in STEPS for k in s.runs_keys()}
+
+
+def _entry_keys(table: str) -> set[str] | None:
+    """The keys an entry of a per-item table may have (``None``: any, they are options)."""
+    steps = [s for s in STEPS if s.each == table]
+    if any(s.options and "{item}" in s.options for s in steps):
+        return None
+    return {k for s in steps for k in s.entry_keys()}
 
 
 def find_pipeline(name: str | os.PathLike[str], root: str | os.PathLike[str] = ".") -> Path:
@@ -191,16 +213,25 @@ def load_pipeline(path: str | os.PathLike[str]) -> Pipeline:
             )
         runs[key] = [_resolve(p.parent, v) for v in _path_list(value, f"{where}: [runs] {key}")]
 
-    commands: dict[str, dict[str, Any]] = {}
-    raw = data.get("commands", {})
-    if not isinstance(raw, Mapping):
-        raise ConfigError(f"{where}: [commands] must hold one table per command, [commands.<name>]")
-    for cname, entry in raw.items():
-        commands[str(cname)] = _table(entry, f"{where}: [commands.{cname}]")
+    entries: dict[str, dict[str, dict[str, Any]]] = {}
+    for each, what in (("commands", "command"), ("tests", "recorded test")):
+        raw = data.get(each, {})
+        if not isinstance(raw, Mapping):
+            raise ConfigError(f"{where}: [{each}] must hold one table per {what}, [{each}.<name>]")
+        known = _entry_keys(each)
+        entries[each] = {}
+        for cname, entry in raw.items():
+            at = f"{where}: [{each}.{cname}]"
+            entries[each][str(cname)] = _table(entry, at)
+            for key in entry if known is not None else ():
+                if key not in known:
+                    raise ConfigError(
+                        f"{at}: unknown key {key!r}; keys: {', '.join(sorted(known))}"
+                    )
 
     options: dict[str, dict[str, Any]] = {}
     tables = _option_tables()
-    known_top = {"system", "runs", "commands", "synth", "campaign"} | {
+    known_top = {"system", "runs", "commands", "tests", "synth", "campaign"} | {
         t.split(".")[0] for t in tables
     }
     for key in data:
@@ -237,7 +268,17 @@ def load_pipeline(path: str | os.PathLike[str]) -> Pipeline:
         from ..testlog import campaign_log
 
         campaign = campaign_log(data["campaign"], f"{where}: [campaign]", source=where)
-    return Pipeline(name, p, system, runs, commands, options, synth, campaign)
+    return Pipeline(
+        name,
+        p,
+        system,
+        runs,
+        entries["commands"],
+        options,
+        synth,
+        campaign,
+        tests=entries["tests"],
+    )
 
 
 def _table_of_tables(value: Any, where: str) -> dict[str, Any]:

@@ -32,8 +32,10 @@ from ..errors import ConfigError, OptionError
 from .file import SYNTH_RUNS, Pipeline
 from .registry import (
     STEPS,
+    TEMPLATE,
     Entry,
     Import,
+    Item,
     Out,
     Output,
     PipelineFile,
@@ -286,17 +288,31 @@ def _make_task(
     build: Path,
     cwd: Path,
 ) -> Task:
+    entry = pipeline.entries(step.each).get(item, {}) if item is not None else {}
+    table = f"[{step.each}.{item}]"
+    error = ""
+
     def fmt(text: str) -> str:
-        return text.replace("{item}", item or "")
+        """``{item}``: the entry's name; ``{key}``: the entry's value of ``key``."""
+
+        def value(m: Any) -> str:
+            nonlocal error
+            key = m.group(1)
+            if key == "item":
+                return item or ""
+            if not isinstance(entry.get(key), str):
+                error = error or f"{pipeline.path}: {table} needs {key} (text)"
+                return ""
+            return entry[key]
+
+        return TEMPLATE.sub(value, text)
 
     name = fmt(step.name)
-    entry = pipeline.commands.get(item, {}) if item is not None else {}
     args: list[str] = []
     inputs: list[str] = []
     outputs: list[str] = []
     deps: list[str] = []
     consumed = {t.key for t in step.args if isinstance(t, Entry)}
-    error = ""
 
     def resolve(value: Any) -> str:
         return display(pipeline.resolve(str(value)), cwd)
@@ -328,7 +344,12 @@ def _make_task(
         elif isinstance(token, Out):
             text = display(build / fmt(token.path), cwd)
             args.append(text)
-            outputs.append(text)
+            if token.writes is None:
+                outputs.append(text)
+            else:
+                outputs += [display(build / fmt(w), cwd) for w in token.writes]
+        elif isinstance(token, Item):
+            args.append(item or "")
         elif isinstance(token, Output):
             text = display(build / fmt(token.path), cwd)
             args.append(text)
@@ -336,7 +357,7 @@ def _make_task(
             deps.append(fmt(token.step))
         elif isinstance(token, Entry):
             if token.key not in entry:
-                error = error or f"{pipeline.path}: [commands.{item}] needs {token.key}"
+                error = error or f"{pipeline.path}: {table} needs {token.key}"
                 continue
             text = resolve(entry[token.key]) if token.path else format_value(entry[token.key])
             args.append(text)
@@ -345,7 +366,7 @@ def _make_task(
         elif isinstance(token, _Options):
             if step.each is not None and step.options and "{item}" in step.options:
                 opts = {k: v for k, v in entry.items() if k not in consumed}
-                where = f"{pipeline.path}: [commands.{item}] (eft {' '.join(step.command)})"
+                where = f"{pipeline.path}: {table} (eft {' '.join(step.command)})"
             else:
                 opts = pipeline.step_options(step.options)
                 where = f"{pipeline.path}: [{step.options}] (eft {' '.join(step.command)})"
@@ -383,8 +404,8 @@ def plan(
     cwd: str | os.PathLike[str] | None = None,
     steps: Sequence[Step] | None = None,
 ) -> Plan:
-    """Every task of ``pipeline``: one per registered step (per command entry for the
-    per-item steps), in the order of the procedure.
+    """Every task of ``pipeline``: one per registered step (one per entry of its table for
+    the per-item steps), in the order of the procedure.
 
     Parameters
     ----------
@@ -406,8 +427,7 @@ def plan(
         if step.each is None:
             tasks.append(_make_task(step, None, pipeline, params, out_dir, here))
             continue
-        items = pipeline.commands if step.each == "commands" else {}
-        for item, entry in items.items():
+        for item, entry in pipeline.entries(step.each).items():
             if step.applies_to(entry):
                 tasks.append(_make_task(step, item, pipeline, params, out_dir, here))
     tasks = _ordered(tasks)

@@ -4,26 +4,34 @@ A :class:`Step` names the ``eft`` command it runs and lists that command's argum
 *tokens*: literal option names (``"--out"``) and typed sources of values - the pipeline's
 system file (:class:`System`), its lab runs (:class:`Runs`), a file this step writes
 (:class:`Out`), a file another step writes (:class:`Output`, which also orders the two
-steps), a value of a command entry (:class:`Entry`), the campaign file (:class:`Store`) and
-the step's own options from ``pipeline.toml`` (:data:`OPTIONS`, written in the command's
-option vocabulary).  The step records its result in the campaign file itself (its
+steps), a value of the step's entry in a per-item table (:class:`Entry`; the entry's name
+is :data:`ITEM`), the campaign file (:class:`Store`) and the step's own options from
+``pipeline.toml`` (:data:`OPTIONS`, written in the command's option vocabulary).  Paths and
+step names may name the entry (``{item}``) or a value of it (``{command}``: the
+``[commands]`` entry a recorded test played).  The step records its result in the campaign file itself (its
 ``--store`` option) or the runner imports the files it wrote (:class:`Import`).
 
 The steps of Appendix 3 are registered below in the order of the procedure; a new step
-(say a post-test evaluation) is one more :func:`register` call::
+is one more :func:`register` call, e.g. the evaluation of each recorded test of the
+``[tests]`` table against the command it played::
 
     register(
         Step(
             "evaluate/{item}",
             target="evaluate",
-            title="Evaluate the test against the rehearsal",
+            title="Evaluate the recorded test",
             command=("evaluate",),
-            each="commands",
-            args=(Entry("test-run"), "--rehearsal", Output("rehearse/{item}", "rehearse/{item}.h5"),
-                  OPTIONS, "--out", Out("evaluate/{item}.json"), "--store", STORE, "--force"),
+            each="tests",
+            args=(Entry("recorded"), "--command", Output("commands/{command}",
+                  "commands/{command}.txt"), "--config", SYSTEM, OPTIONS,
+                  "--out", Out("tests/{item}/evaluation.json"), "--store", STORE, "--force"),
             options="evaluate",
         )
     )
+
+Per-item tables: ``[commands.<name>]`` (each entry's other keys are the options of its
+command) and ``[tests.<id>]`` (the recorded tests: only the keys its steps read, see
+:data:`EACH`).
 
 This module holds declarations only (no typer, no file access): :mod:`eftcli.pipeline.plan`
 turns them into the command lines of one pipeline, and ``eft run`` runs those.
@@ -31,6 +39,7 @@ turns them into the command lines of one pipeline, and ``eft run`` runs those.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -45,6 +54,8 @@ from ..force_commands import CommandFile
 from ..identify.flow import FlowResult
 from ..identify.structure import DampingResult, StiffnessResult
 from ..identify.valve import ValveResult
+from ..posttest.diagnose import Diagnosis
+from ..posttest.tracking import Evaluation
 from ..simulate.results import SimulationSummary
 
 
@@ -73,9 +84,15 @@ class Runs:
 
 @dataclass(frozen=True)
 class Out:
-    """A file the step writes, relative to the build directory (``{item}``: the entry)."""
+    """A file the step writes, relative to the build directory (``{item}``: the entry).
+
+    ``writes`` names the files the command writes for this argument when they are not the
+    argument itself (``--plot ev.png`` writing ``ev_tracking.png``, ...; ``()`` for a
+    directory the command writes optional files into): those are the step's outputs.
+    """
 
     path: str
+    writes: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -98,6 +115,11 @@ class Entry:
 
 
 @dataclass(frozen=True)
+class Item:
+    """The name of the step's entry in its per-item table (``shakedown-01``)."""
+
+
+@dataclass(frozen=True)
 class _Options:
     """The step's options from ``pipeline.toml``, in the command's own option vocabulary."""
 
@@ -106,8 +128,14 @@ SYSTEM = System()
 STORE = Store()
 PIPELINE_FILE = PipelineFile()
 OPTIONS = _Options()
+ITEM = Item()
 
-Token = str | System | Store | PipelineFile | Runs | Out | Output | Entry | _Options
+Token = str | System | Store | PipelineFile | Runs | Out | Output | Entry | Item | _Options
+
+#: The per-item tables of a pipeline file: ``[commands.<name>]`` and ``[tests.<id>]``.
+EACH = ("commands", "tests")
+#: ``{key}`` in a path or step name: the entry (``{item}``) or one of its values.
+TEMPLATE = re.compile(r"\{([a-z][a-z0-9_-]*)\}")
 
 
 @dataclass(frozen=True)
@@ -151,12 +179,16 @@ class Step:
         Dotted name of the ``pipeline.toml`` table holding the step's options
         (``"identify.valve"``); for a per-item step, options come from its entry too.
     each : str, optional
-        A per-item step: one step per entry of this table (``"commands"``).
+        A per-item step: one step per entry of this table (one of :data:`EACH`).
     when : str, optional
-        With ``each``: only for entries that have this key (``"!key"``: that lack it).
+        With ``each``: only for entries that have this key, not set to false (``"!key"``:
+        that lack it).
     after : tuple of str
         Targets (or step names) that must finish first besides the :class:`Output` sources;
         ``"*"`` for every other step.
+    always : bool
+        Run even when a step it follows failed or was not run (the report, which then
+        shows the NO-GO and the steps not run).
     record : Import, optional
         How the runner records the step; ``None`` when the command records itself
         (``--store``) or the step is not recorded (``recorded=False``).
@@ -177,6 +209,7 @@ class Step:
     each: str | None = None
     when: str | None = None
     after: tuple[str, ...] = ()
+    always: bool = False
     record: Import | None = None
     recorded: bool = True
     result: type | None = field(default=None, compare=False)
@@ -187,11 +220,26 @@ class Step:
             return True
         if self.when.startswith("!"):
             return self.when[1:] not in entry
-        return self.when in entry
+        return entry.get(self.when, False) is not False
 
     def runs_keys(self) -> tuple[str, ...]:
         """The ``[runs]`` keys the step reads."""
         return tuple(t.key for t in self.args if isinstance(t, Runs))
+
+    def entry_keys(self) -> set[str]:
+        """The keys of its entry a per-item step reads: its :class:`Entry` values, its
+        ``when`` key and the values its paths and name are made of (``{command}``)."""
+        keys = {t.key for t in self.args if isinstance(t, Entry)}
+        if self.when:
+            keys.add(self.when.lstrip("!"))
+        texts = [self.name, *self.after]
+        for t in self.args:
+            if isinstance(t, Out):
+                texts += [t.path, *(t.writes or ())]
+            elif isinstance(t, Output):
+                texts += [t.step, t.path]
+        keys |= {k for text in texts for k in TEMPLATE.findall(text)}
+        return keys - {"item"}
 
 
 #: Every registered step, in the order of the procedure.
@@ -209,6 +257,8 @@ def register(step: Step) -> Step:
     """
     if ("{item}" in step.name) != (step.each is not None):
         raise OptionError(f"step {step.name!r}: '{{item}}' in the name goes with each=")
+    if step.each is not None and step.each not in EACH:
+        raise OptionError(f"step {step.name!r}: each={step.each!r}; tables: {', '.join(EACH)}")
     for other in STEPS:
         if other.name == step.name and (other.when == step.when or None in (other.when, step.when)):
             raise OptionError(f"step {step.name!r} is registered twice")
@@ -389,7 +439,8 @@ register(
         **_COMMAND_STEP,
     )
 )
-# "Match Test and Equipment Capacity": exit 1 (a limit exceeded) stops what is downstream.
+# "Match Test and Equipment Capacity": exit 1 (a limit exceeded) stops what is downstream
+# (the report excepted).
 register(
     Step(
         "check/{item}",
@@ -495,6 +546,102 @@ register(
         result=SimulationSummary,
     )
 )
+# After the test (Appendix 3 "Tests with Small Amplitude Sinesweep Input", Sections 6.1.2,
+# 6.5-6.6): each recorded test of [tests] against the [commands] entry it played - imported
+# into the campaign file, evaluated, and (a shakedown: `diagnose = true`) diagnosed.  Its
+# test file holds the test's id, log and settings as run and its channel mapping.
+TEST_COMMAND = Output("commands/{command}", "commands/{command}.txt")
+_TEST_INPUTS: tuple[Token, ...] = (
+    Entry("recorded"),
+    "--command",
+    TEST_COMMAND,
+    "--config",
+    SYSTEM,
+    "--test-file",
+    Entry("test-file"),
+    "--test-id",
+    ITEM,
+)
+register(
+    Step(
+        "test/{item}",
+        target="test-import",
+        title="Recorded test: channels mapped, aligned to its command, offsets removed",
+        command=("test", "import"),
+        args=(
+            *_TEST_INPUTS,
+            "--out",
+            Out("tests/{item}/import.json"),
+            "--store",
+            STORE,
+            "--force",
+        ),
+        each="tests",
+    )
+)
+register(
+    Step(
+        "evaluate/{item}",
+        target="evaluate",
+        title="Evaluate the recorded test: force tracking and response (Section 6.1.2)",
+        command=("evaluate",),
+        args=(
+            *_TEST_INPUTS,
+            "--flow",
+            FLOW_TABLE,
+            OPTIONS,
+            "--out",
+            Out("tests/{item}/evaluation.json"),
+            "--plot",
+            Out(
+                "tests/{item}/evaluation.png",
+                writes=tuple(
+                    f"tests/{{item}}/evaluation_{n}.png"
+                    for n in ("tracking", "response", "force_velocity")
+                ),
+            ),
+            "--store",
+            STORE,
+            "--force",
+        ),
+        options="evaluate",
+        each="tests",
+        after=("test/{item}",),
+        result=Evaluation,
+    )
+)
+# A shakedown's diagnosis changes nothing: the proposed system file and flow table (when
+# it proposes them) go beside its other outputs.
+register(
+    Step(
+        "diagnose/{item}",
+        target="diagnose",
+        title="Shakedown diagnosis: what is wrong and by how much (Appendix 3, Sections 5.6, 6.6)",
+        command=("diagnose",),
+        args=(
+            *_TEST_INPUTS,
+            "--flow",
+            FLOW_TABLE,
+            "--proposed-dir",
+            Out("tests/{item}", writes=()),
+            OPTIONS,
+            "--out",
+            Out("tests/{item}/diagnosis.json"),
+            "--plot",
+            Out("tests/{item}/diagnosis.png"),
+            "--store",
+            STORE,
+            "--no-progress",
+            "--force",
+        ),
+        options="diagnose",
+        each="tests",
+        when="diagnose",
+        after=("test/{item}",),
+        result=Diagnosis,
+    )
+)
+# The report runs last, also after a failure (a NO-GO check), which it then leads with.
 register(
     Step(
         "report",
@@ -504,6 +651,7 @@ register(
         args=(STORE, "--log", PIPELINE_FILE, OPTIONS, "--out", Out("report.html"), "--force"),
         options="report",
         after=("*",),
+        always=True,
         recorded=False,
     )
 )
@@ -511,14 +659,18 @@ register(
 
 __all__ = [
     "COMMAND_FILE",
+    "EACH",
     "FLOW_TABLE",
+    "ITEM",
     "OPTIONS",
     "PIPELINE_FILE",
     "STEPS",
     "STORE",
     "SYSTEM",
+    "TEST_COMMAND",
     "Entry",
     "Import",
+    "Item",
     "Out",
     "Output",
     "PipelineFile",

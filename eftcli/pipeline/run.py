@@ -6,9 +6,11 @@ command is the caller's (``eft run`` runs it in-process, :mod:`eftcli.cli.run`),
 ``execute(task) -> exit code``.  After a task succeeds the runner records it when the
 registry says so (:class:`~eftcli.pipeline.registry.Import`: the files it wrote).  When a
 task fails - a capacity check that exceeds a limit exits 1, bad input exits 2 - the tasks
-downstream of it are not run and their outputs from an earlier run are removed, so that
-none of them can be mistaken for current; independent tasks still run.  Messages go to
-``log`` (the library prints nothing).
+downstream of it are not run, their outputs from an earlier run are removed and each is
+recorded in the campaign file as not run (status ``missing``, with the failure as its
+note), so that none of them can be mistaken for current; independent tasks still run, and
+so does a step declared ``always`` (the report, which then leads with the NO-GO).
+Messages go to ``log`` (the library prints nothing).
 """
 
 from __future__ import annotations
@@ -44,13 +46,15 @@ class RunOutcome:
     """What a run did: the state of each task and the exit codes of the failed ones.
 
     ``state`` maps a task to ``"ran"``, ``"fresh"`` (up to date), ``"failed"`` or
-    ``"skipped"`` (downstream of a failure).
+    ``"skipped"`` (downstream of a failure); ``why_skipped`` a skipped task to the failure
+    that stopped it (``"check/big failed (exit 1)"``).
     """
 
     pipeline: str
     store: str
     state: dict[str, str] = field(default_factory=dict)
     codes: dict[str, int] = field(default_factory=dict)
+    why_skipped: dict[str, str] = field(default_factory=dict)
 
     def names(self, state: str) -> list[str]:
         return [n for n, s in self.state.items() if s == state]
@@ -110,10 +114,36 @@ class _Runner:
         return freshness(task, self.versions.get(task.name), self.store, self.cwd)
 
     def blocked(self, task: Task) -> bool:
+        if task.step.always:
+            return False
         return any(self.state.get(d) in ("failed", "skipped") for d in task.deps)
 
     def ready(self, task: Task) -> bool:
-        return all(self.state.get(d) in ("ran", "fresh") for d in task.deps)
+        done = ("ran", "fresh", "failed", "skipped") if task.step.always else ("ran", "fresh")
+        return all(self.state.get(d) in done for d in task.deps)
+
+    def skip(self, task: Task) -> None:
+        """Mark ``task`` not run; a recorded step gets a ``missing`` version saying why."""
+        self.state[task.name] = "skipped"
+        if not task.step.recorded:
+            return
+        cause = next((d for d in task.deps if self.state.get(d) == "failed"), None)
+        if cause is not None:
+            why = f"{cause} failed (exit {self.outcome.codes[cause]})"
+        else:  # downstream of a step that was not run itself
+            up = next(d for d in task.deps if self.state.get(d) == "skipped")
+            why = self.outcome.why_skipped.get(up, f"{up} was not run")
+        self.outcome.why_skipped[task.name] = why
+        from ..store import record_result
+
+        record_result(
+            self.store,
+            task.name,
+            {},
+            command_line=task.command_line,
+            status="missing",
+            note=f"not run: {why}",
+        )
 
     def execute_and_record(self, task: Task) -> tuple[int, str | None]:
         for out in task.outputs:
@@ -148,20 +178,23 @@ class _Runner:
                     p.unlink()
                     removed.append(out)
         gone = f"; outputs of the steps downstream removed: {', '.join(removed)}" if removed else ""
+        last = [t.name for t in self.plan.downstream(task.name) if t.step.always]
+        still = f" (the {', '.join(last)} still is)" if last else ""
         if code == EXIT_LIMIT and task.step.target == "check":
             self.log(
-                f"[{task.name}] a capacity limit is exceeded: the chain stops here "
-                f"(see {task.outputs[0] if task.outputs else task.name}){gone}"
+                f"[{task.name}] a capacity limit is exceeded: the steps downstream of it are "
+                f"not run{still} (see {task.outputs[0] if task.outputs else task.name}){gone}"
             )
         else:
             self.log(
-                f"[{task.name}] failed (exit {code}): the steps downstream of it are not run{gone}"
+                f"[{task.name}] failed (exit {code}): the steps downstream of it are not "
+                f"run{still}{gone}"
             )
 
     def one_at_a_time(self) -> None:
         for t in self.tasks:
             if self.blocked(t):
-                self.state[t.name] = "skipped"
+                self.skip(t)
             elif not self.why(t):
                 self.state[t.name] = "fresh"
             else:
@@ -180,7 +213,7 @@ class _Runner:
             while pending or running:
                 for t in list(pending):
                     if self.blocked(t):
-                        self.state[t.name] = "skipped"
+                        self.skip(t)
                         pending.remove(t)
                     elif self.ready(t) and len(running) < jobs:
                         pending.remove(t)

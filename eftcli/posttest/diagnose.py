@@ -75,7 +75,7 @@ system file and flow table beside the old ones.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -90,7 +90,7 @@ from ..limits import (
     SUSTAINED_LINE_PROMINENCE,
     SUSTAINED_LINE_RMS,
 )
-from ..results import Result, quantity
+from ..results import Column, Result, detail, quantity
 from .model import Job, Progress, Simulated, SimulationPool, as_run_options, plant_delay
 from .recorded import RecordedTest
 from .spectra import (
@@ -203,13 +203,39 @@ class RatioSummary(Result):
 
 @dataclass(frozen=True)
 class DiagnosisSeries:
-    """Ratio curves of the diagnosis (for the figure; not in the JSON)."""
+    """Ratio curves of the diagnosis (for the figure; not in the JSON), on the same 0.1-Hz
+    bins (the command's content is the measured curve's)."""
 
     measured: RatioCurve
     as_run: RatioCurve | None
     fitted: RatioCurve | None
     proposed: RatioCurve | None
-    natural_frequency: float
+
+    #: The curves besides the measured one, by their column in the recorded table.
+    MODELS = ("as_run", "fitted", "proposed")
+
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The curves as one table ``ratio`` (frequency, content, one column per curve)."""
+        cols = {
+            "frequency": Column(self.measured.frequency, "Hz"),
+            "content": Column(self.measured.content, "-"),
+            "measured": Column(self.measured.ratio, "-"),
+        }
+        for name in self.MODELS:
+            curve = getattr(self, name)
+            if curve is not None:
+                cols[name] = Column(curve.ratio, "-")
+        return {"ratio": cols}
+
+    @classmethod
+    def from_tables(cls, tables: Any) -> DiagnosisSeries | None:
+        """The curves recorded by :meth:`tables` (``None`` when they were not recorded)."""
+        if "ratio" not in tables:
+            return None
+        t = {k: np.asarray(v, dtype=float) for k, v in tables["ratio"].items()}
+        f, c = t["frequency"], t["content"]
+        curves = {n: RatioCurve(f, t[n], c) if n in t else None for n in cls.MODELS}
+        return cls(RatioCurve(f, t["measured"], c), **curves)
 
 
 @dataclass(frozen=True)
@@ -242,13 +268,19 @@ class Diagnosis(Result):
         "-", "Appendix 6", "factor on the command (1: unchanged)", default=1.0
     )
     notes: tuple[str, ...] = quantity("", "", "what the reader should know", default=())
-    series: DiagnosisSeries | None = field(default=None, repr=False, compare=False)
+    natural_frequency: float = quantity(
+        "Hz", "Eq. 3.38", "f_n of the structure (system file)", default=math.nan
+    )
+    series: DiagnosisSeries | None = detail("the ratio curves of the figure")
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready diagnosis (``findings``, ``fitted``, ...; the curves left out)."""
-        d = Result.to_dict(replace(self, series=None))
-        d.pop("series", None)
-        return d
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The figure's ratio curves (:meth:`DiagnosisSeries.tables`)."""
+        return self.series.tables() if self.series is not None else {}
+
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        series = DiagnosisSeries.from_tables(tables)
+        return {"series": series} if series is not None else {}
 
 
 def _summary(label: str, curve: RatioCurve, force, command, dt, fn, hf_band=None) -> RatioSummary:
@@ -655,7 +687,8 @@ def diagnose_test(
         flow_scale_proposed=flow_proposed,
         command_factor_proposed=factor_proposed,
         notes=tuple(notes),
-        series=DiagnosisSeries(measured, as_run_curve, fitted_curve, after_curve, fn),
+        natural_frequency=fn,
+        series=DiagnosisSeries(measured, as_run_curve, fitted_curve, after_curve),
     )
 
 

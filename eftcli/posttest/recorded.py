@@ -61,6 +61,7 @@ from ..errors import ConfigError, FormatError, OptionError
 from ..fileio import check_input, sha256_file
 from ..limits import MAX_END_FORCE, OFFSET_AVERAGING_TIME
 from ..results import Result, quantity
+from ..testlog import TestHeader
 from . import expressions
 
 #: Units of the roles every analysis knows; other roles keep the unit their spec gives.
@@ -223,21 +224,13 @@ class ChannelMap:
 
 
 @dataclass(frozen=True)
-class TestInfo(Result):
-    """What a lab writes in its test log (kept with the stored test)."""
+class TestInfo(TestHeader):
+    """What a lab writes in its test log (kept with the stored test): the test log's
+    header (:class:`eftcli.testlog.TestHeader`) and the system file as compiled."""
 
-    test_id: str = quantity("", "Appendix 3", "test identifier", default="")
-    date: str = quantity("", "", "date of the test", default="")
-    operator: str = quantity("", "", "who ran it", default="")
-    specimen: str = quantity("", "", "what was tested", default="")
-    supply_pressure: float | None = quantity(
-        "ksi", "Section 7.1.2", "supply pressure measured before the test", default=None
-    )
+    __test__ = False  # not a pytest test class despite its name
+
     system_sha256: str = quantity("", "", "SHA-256 of the system file as compiled", default="")
-    header_sha256: str = quantity(
-        "", "Appendix 6", "SHA-256 of the DSP header eft_nonlinear.h as compiled", default=""
-    )
-    notes: str = quantity("", "", "free text", default="")
 
 
 @dataclass(frozen=True)

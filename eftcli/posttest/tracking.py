@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..limits import MAX_SPOOL_OPENING
-from ..results import Result, quantity
+from ..results import Column, Result, detail, quantity
 from .recorded import RecordedTest
 from .spectra import RatioCurve, phase_in_band, ratio_curve
 
@@ -104,12 +104,19 @@ class Check(Result):
     source: str = quantity("", "", "where the limit comes from", default="")
 
 
+#: Time histories longer than this are recorded in the campaign file every k-th sample
+#: (the figures' data; the numbers of the evaluation are computed on every sample).
+MAX_RECORDED_ROWS = 20000
+
+
 @dataclass(frozen=True)
 class EvaluationSeries:
     """Time histories and spectra of an evaluation, for the figures (not in the JSON).
 
     All arrays on the record's samples within the command (command time, s), kip / in /
     in/s / fraction; ``expected_*`` and ``simulated_*`` are ``None`` when not computed.
+    ``flow`` is the flow table the evaluation used (the Eq. 6.1 curves of the
+    force-velocity figure).
     """
 
     time: np.ndarray
@@ -125,9 +132,86 @@ class EvaluationSeries:
     ratio: RatioCurve
     simulated_ratio: RatioCurve | None
     dt: float
-    natural_frequency: float
     tail_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     tail_displacement: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    flow: Any = None
+
+    #: Optional time histories: (attribute, unit).
+    OPTIONAL = (
+        ("displacement", "in"),
+        ("velocity", "in/s"),
+        ("spool", "fraction"),
+        ("expected_displacement", "in"),
+        ("simulated_displacement", "in"),
+        ("simulated_force", "kip"),
+        ("simulated_spool", "fraction"),
+    )
+
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The series as the campaign file records it: ``series`` (the time histories,
+        every k-th sample beyond :data:`MAX_RECORDED_ROWS`), ``ratio`` (the ratio curves),
+        ``tail`` (after the command) and ``flow_curve`` (the flow table used)."""
+        k = max(1, math.ceil(self.time.size / MAX_RECORDED_ROWS))
+        hist = {
+            "time": Column(self.time[::k], "s"),
+            "command": Column(self.command[::k], "kip"),
+            "force": Column(self.force[::k], "kip"),
+        }
+        for name, unit in self.OPTIONAL:
+            x = getattr(self, name)
+            if x is not None:
+                hist[name] = Column(x[::k], unit)
+        ratio = {
+            "frequency": Column(self.ratio.frequency, "Hz"),
+            "content": Column(self.ratio.content, "-"),
+            "ratio": Column(self.ratio.ratio, "-"),
+        }
+        if self.simulated_ratio is not None:
+            ratio["simulated"] = Column(self.simulated_ratio.ratio, "-")
+        out = {"series": hist, "ratio": ratio}
+        if self.tail_time.size:
+            k = max(1, math.ceil(self.tail_time.size / MAX_RECORDED_ROWS))
+            out["tail"] = {
+                "time": Column(self.tail_time[::k], "s"),
+                "displacement": Column(self.tail_displacement[::k], "in"),
+            }
+        if self.flow is not None:
+            out["flow_curve"] = {
+                "spool": Column(self.flow.spool, "fraction"),
+                "flow": Column(self.flow.flow, "in^3/s"),
+            }
+        return out
+
+    @classmethod
+    def from_tables(cls, tables: Any) -> EvaluationSeries | None:
+        """The series recorded by :meth:`tables` (``None`` when it was not recorded)."""
+        if "series" not in tables or "ratio" not in tables:
+            return None
+        h = {k: np.asarray(v, dtype=float) for k, v in tables["series"].items()}
+        r = {k: np.asarray(v, dtype=float) for k, v in tables["ratio"].items()}
+        if h["time"].size < 2:
+            return None
+        tail = {k: np.asarray(v, dtype=float) for k, v in tables.get("tail", {}).items()}
+        flow = None
+        if "flow_curve" in tables:
+            from ..flowtable import FlowCurve
+
+            fc = tables["flow_curve"]
+            flow = FlowCurve(np.asarray(fc["spool"], float), np.asarray(fc["flow"], float))
+        return cls(
+            time=h["time"],
+            command=h["command"],
+            force=h["force"],
+            **{name: h.get(name) for name, _ in cls.OPTIONAL},
+            ratio=RatioCurve(r["frequency"], r["ratio"], r["content"]),
+            simulated_ratio=RatioCurve(r["frequency"], r["simulated"], r["content"])
+            if "simulated" in r
+            else None,
+            dt=float(h["time"][1] - h["time"][0]),
+            tail_time=tail.get("time", np.zeros(0)),
+            tail_displacement=tail.get("displacement", np.zeros(0)),
+            flow=flow,
+        )
 
 
 @dataclass(frozen=True)
@@ -190,15 +274,23 @@ class Evaluation(Result):
     checks: tuple[Check, ...] = quantity("", "", "verdict checks", default=())
     verdict: str = quantity("", "", "pass or fail", default="pass")
     notes: tuple[str, ...] = quantity("", "", "what was not computed and why", default=())
-    series: EvaluationSeries | None = field(default=None, repr=False, compare=False)
+    actuator_area: float | None = quantity(
+        "in^2", "Eq. 6.1", "piston area A (the force-velocity curves)", default=None
+    )
+    supply_pressure: float | None = quantity(
+        "ksi", "Eq. 6.1", "supply pressure P_s (the force-velocity curves)", default=None
+    )
+    series: EvaluationSeries | None = detail("time histories and ratio curves of the figures")
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready values (the time histories of ``series`` left out)."""
-        from dataclasses import replace
+    def tables(self) -> dict[str, dict[str, Column]]:
+        """The figures' data (:meth:`EvaluationSeries.tables`), so that the report draws
+        them from the campaign file."""
+        return self.series.tables() if self.series is not None else {}
 
-        d = Result.to_dict(replace(self, series=None))
-        d.pop("series", None)
-        return d
+    @classmethod
+    def _details(cls, tables: Any) -> dict[str, Any]:
+        series = EvaluationSeries.from_tables(tables)
+        return {"series": series} if series is not None else {}
 
 
 def _peak(x: np.ndarray, t: np.ndarray) -> tuple[float, float]:
@@ -280,6 +372,7 @@ def evaluate_test(
     Evaluation
     """
     from ..design.compensation import tracking_error
+    from ..flowtable import FlowCurve
     from ..response import expected_response
     from ..simulate.results import BAND, band_ratio
 
@@ -425,9 +518,11 @@ def evaluate_test(
         ratio=curve,
         simulated_ratio=sim_curve,
         dt=dt,
-        natural_frequency=fn,
         tail_time=tail_t,
         tail_displacement=tail_x,
+        flow=flow
+        if flow is not None or not cfg.has("servovalve.flow_gain")
+        else FlowCurve.linear(cfg.require("servovalve.flow_gain")),
     )
     return Evaluation(
         test_id=rec.test_id,
@@ -472,6 +567,10 @@ def evaluate_test(
         checks=tuple(checks),
         verdict="pass" if all(c.ok for c in checks) else "fail",
         notes=tuple(notes),
+        actuator_area=cfg.require("actuator.area") if cfg.has("actuator.area") else None,
+        supply_pressure=cfg.require("hydraulics.supply_pressure")
+        if cfg.has("hydraulics.supply_pressure")
+        else None,
         series=series,
     )
 
@@ -481,6 +580,7 @@ __all__ = [
     "Evaluation",
     "EvaluationSeries",
     "LOW_BAND",
+    "MAX_RECORDED_ROWS",
     "ResponseComparison",
     "SATURATION",
     "Tail",
