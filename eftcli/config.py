@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .constants import G
-from .errors import ConfigError, MissingKeyError
+from .errors import ConfigError, MissingKeyError, quoted
 from .fileio import check_input, sha256_file
 
 
@@ -45,6 +45,47 @@ class KeySpec:
     #: Largest plausible value in ``unit``; beyond it the value is taken as a unit mistake
     #: (psi for ksi, ms for s, percent for a fraction) and refused.
     maximum: float | None = None
+    #: Smallest plausible non-zero value in ``unit`` (default: :data:`UNIT_RANGES`).
+    minimum: float | None = None
+
+    def bounds(self) -> tuple[float, float]:
+        """``(smallest, largest)`` plausible non-zero value, in ``unit``: the key's own
+        ``minimum``/``maximum`` where given, else the range of its unit (:data:`UNIT_RANGES`)."""
+        low, high = UNIT_RANGES.get(self.unit, UNIT_RANGES_OTHER)
+        return (
+            low if self.minimum is None else self.minimum,
+            high if self.maximum is None else self.maximum,
+        )
+
+
+#: Physical range ``(smallest non-zero, largest)`` of a system-file value by its unit: far
+#: wider than any EFT test system (Table 4.1: a 15.5 kip cart, a 35 kip actuator, a 90 gpm
+#: valve at 2.65 ksi), so a value outside is a unit mistake, a typo or a damaged file.  The
+#: smallest non-zero value applies to keys that must be positive (a weight above a pound, a
+#: pressure above 50 psi); zero stays allowed where the key allows it (no friction, no
+#: leakage).  Beyond these ranges the derived quantities would overflow or vanish.
+UNIT_RANGES: dict[str, tuple[float, float]] = {
+    "kip*s^2/in": (1e-3 / G, 1e5 / G),  # the weight range below, over g
+    "kip": (1e-3, 1e5),  # 1 lb to 100,000 kip
+    "kip/in": (1e-4, 1e6),
+    "kip*s/in": (1e-6, 1e4),
+    "-": (1e-3, 100.0),
+    "in": (1e-4, 1e3),
+    "in^2": (1e-4, 1e4),
+    "in^3/ksi": (1e-6, 1e5),
+    "in^3/s/ksi": (1e-6, 1e5),
+    "in^3/s": (1e-3, 1e6),
+    "gpm": (1e-3, 1e5),
+    "ksi": (0.05, 1e3),  # 50 psi up
+    "1/V": (1e-6, 1e3),
+    "s": (1e-6, 10.0),
+    "in^3/s/V": (1e-6, 1e5),
+    "V/in": (1e-6, 1e5),
+    "V/kip": (1e-6, 1e5),
+    "V/(in/s)": (1e-6, 1e5),
+}
+#: Range of a value in a unit not listed in :data:`UNIT_RANGES`.
+UNIT_RANGES_OTHER = (1e-9, 1e9)
 
 
 # Schema: table -> key -> spec.  Order is the order printed by `eft config check`.
@@ -52,7 +93,9 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
     "structure": {
         "mass": KeySpec("kip*s^2/in", "structural mass m", "Eq. 3.38", allow_zero=False),
         "weight": KeySpec("kip", "structural weight W (m = W/g)", "Section 4.4", allow_zero=False),
-        "stiffness": KeySpec("kip/in", "initial stiffness k", "Eq. 3.38, Fig. 4.10"),
+        "stiffness": KeySpec(
+            "kip/in", "initial stiffness k", "Eq. 3.38, Fig. 4.10", allow_zero=False
+        ),
         "damping": KeySpec("kip*s/in", "viscous damping coefficient c", "Eq. 3.38"),
         "damping_ratio": KeySpec("-", "viscous damping ratio zeta", "Section 4.4", maximum=1.0),
         "friction": KeySpec("kip", "Coulomb friction F_c", "Eq. 3.38", default=0.0),
@@ -133,7 +176,7 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
         ),
     },
     "controller": {
-        "p_gain": KeySpec("-", "proportional gain G_p", "Eq. 3.1, Section 4.5"),
+        "p_gain": KeySpec("-", "proportional gain G_p", "Eq. 3.1, Section 4.5", allow_zero=False),
         "d_gain": KeySpec(
             "s", "derivative gain G_d", "Eq. 3.1, Section 4.5", default=0.0, maximum=0.05
         ),
@@ -158,19 +201,53 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
 }
 
 
+def _name(text: str) -> str:
+    """A table or key name for a message: as it is when short, else quoted and cut."""
+    return text if len(text) <= 40 and text.isprintable() else quoted(text, 40)
+
+
 def _positive_or_zero(table: str, key: str, value: Any, spec: KeySpec, where: str) -> float:
+    """A system-file value as a float, after checking it is a finite number in its range."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: [{table}] {key} must be a number ({spec.unit}), got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{where}: [{table}] {key} must be finite, got {value!r}")
+        raise ConfigError(
+            f"{where}: [{table}] {key} must be a number ({spec.unit}), got {quoted(value, 40)}"
+        )
+    try:
+        v = float(value)
+    except OverflowError:  # an integer of hundreds of digits: beyond any range
+        v = math.inf if value > 0 else -math.inf
+    return check_range(table, key, v, spec, where, shown=value)
+
+
+def check_range(
+    table: str, key: str, v: float, spec: KeySpec, where: str, shown: Any = None, how: str = ""
+) -> float:
+    """Return ``v`` when it is finite and within ``spec``'s range, else raise.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key, the value (at most 40 characters of it), the unit and the range.
+    """
+    text = quoted(shown, 40) if isinstance(shown, int) else f"{v:g}"
+    low, high = spec.bounds()
+    if math.isnan(v) or (math.isinf(v) and not isinstance(shown, int)):
+        raise ConfigError(f"{where}: [{table}] {key}{how} must be finite, got {text}")
     if v < 0 or (v == 0 and not spec.allow_zero):
         bound = "non-negative" if spec.allow_zero else "positive"
-        raise ConfigError(f"{where}: [{table}] {key} must be {bound} ({spec.unit}), got {v:g}")
-    if spec.maximum is not None and v > spec.maximum:
         raise ConfigError(
-            f"{where}: [{table}] {key} = {v:g} is beyond the plausible {spec.maximum:g} {spec.unit}; "
-            f"the system file takes {spec.unit} (a value in psi, ms or percent?)"
+            f"{where}: [{table}] {key}{how} must be {bound} ({spec.unit}), got {text}"
+        )
+    if v > high:
+        raise ConfigError(
+            f"{where}: [{table}] {key}{how} = {text} is beyond the plausible {high:g} {spec.unit} "
+            f"(range {low:g} to {high:g}); the system file takes {spec.unit} "
+            "(a value in psi, ms or percent?)"
+        )
+    if 0 < v < low:
+        raise ConfigError(
+            f"{where}: [{table}] {key}{how} = {text} is below the plausible {low:g} {spec.unit} "
+            f"(range {low:g} to {high:g}{'' if not spec.allow_zero else ', or 0'})"
         )
     return v
 
@@ -235,6 +312,16 @@ class SystemConfig:
         value = self.given(dotted)
         if value is None and derive is not None:
             value = derive(self, purpose)
+            if value is not None:
+                # A derived value is held to the same range as a given one.
+                check_range(
+                    table,
+                    key,
+                    value,
+                    SCHEMA[table][key],
+                    self.source,
+                    how=f" (derived: {_ALTERNATIVES.get(dotted, 'from other keys').removeprefix('or ')})",
+                )
         if value is None:
             value = SCHEMA[table][key].default
         if value is None:
@@ -417,14 +504,17 @@ def from_dict(
     values: dict[str, dict[str, float]] = {}
     for table, content in data.items():
         if table not in SCHEMA:
-            raise ConfigError(f"{source}: unknown table [{table}]; tables: {', '.join(SCHEMA)}")
+            raise ConfigError(
+                f"{source}: unknown table [{_name(table)}]; tables: {', '.join(SCHEMA)}"
+            )
         if not isinstance(content, dict):
             raise ConfigError(f"{source}: [{table}] must be a table")
         values[table] = {}
         for key, value in content.items():
             if key not in SCHEMA[table]:
                 raise ConfigError(
-                    f"{source}: unknown key [{table}] {key}; keys: {', '.join(SCHEMA[table])}"
+                    f"{source}: unknown key [{table}] {_name(key)}; "
+                    f"keys: {', '.join(SCHEMA[table])}"
                 )
             values[table][key] = _positive_or_zero(table, key, value, SCHEMA[table][key], source)
     cfg = SystemConfig(values, source, sha256)
@@ -468,12 +558,23 @@ def load_system(path: str | os.PathLike[str]) -> SystemConfig:
         If the TOML is malformed (with line and column) or a value is invalid.
     """
     p = check_input(path)
+    raw = p.read_bytes()
+    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark (Windows editors)
+        raw = raw[3:]
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    # CRLF and CR line ends read as LF (TOML itself takes only LF and CRLF).
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {str(exc)[:200]}") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ConfigError(f"{p}: invalid TOML: {str(exc)[:120]}") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: invalid TOML: arrays or tables nested too deeply") from None
     return from_dict(data, str(p), sha256_file(p))
 
 

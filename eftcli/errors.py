@@ -47,3 +47,28 @@ class LimitExceededError(EftError):
 
 class ConvergenceError(EftError):
     """A numerical procedure did not converge (step size, Newton iterations, fit)."""
+
+
+class DamagedFileError(FormatError):
+    """A file eftcli wrote no longer reads back as written (e.g. a campaign file whose
+    checksum fails); the message says what can still be recovered."""
+
+
+class NonFiniteValueError(EftError):
+    """A writer was handed NaN or infinity: refused, so that no such value reaches a file."""
+
+
+#: Characters of offending input quoted in a message (the rest is elided).
+QUOTE_LIMIT = 80
+
+
+def quoted(text: object, limit: int = QUOTE_LIMIT) -> str:
+    """``repr`` of ``text`` cut to ``limit`` characters, for quoting bad input in a message.
+
+    A 200 MB line of a damaged file must not become a 200 MB error message: longer
+    input is cut and the total length stated, e.g. ``'1111...' (131073 characters)``.
+    """
+    s = str(text)
+    if len(s) <= limit:
+        return repr(s)
+    return f"{s[:limit]!r}... ({len(s)} characters)"

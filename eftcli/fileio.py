@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from .errors import InputFileError, OutputExistsError
+from .errors import InputFileError, NonFiniteValueError, OutputExistsError
 
 
 def check_input(path: str | os.PathLike[str]) -> Path:
@@ -40,13 +40,47 @@ def check_input(path: str | os.PathLike[str]) -> Path:
 
 
 def read_text(path: str | os.PathLike[str]) -> str:
-    """Read a text input file (UTF-8, falling back to Latin-1 for legacy records)."""
+    """Read a text input file (UTF-8, falling back to Latin-1 for legacy records).
+
+    A UTF-8 byte-order mark (usual in files exported on Windows) is dropped.  Lines may
+    end in LF, CRLF or CR: readers split with :meth:`str.splitlines`, which takes all three.
+    """
     p = check_input(path)
     data = p.read_bytes()
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
         return data.decode("latin-1")
+
+
+def csv_rows(text: str, source: object) -> Iterator[tuple[int, list[str]]]:
+    """``(line number, cells)`` of each CSV row of ``text``, skipping blank and ``#`` lines.
+
+    Lines end in LF, CRLF or CR (all three are taken); a row without quotes is split at
+    commas, one with quotes is read by the :mod:`csv` module.
+
+    Raises
+    ------
+    FormatError
+        Naming ``source`` and the line, for a row the csv module cannot read (e.g. a field
+        longer than its limit or an unterminated quote).
+    """
+    import csv
+
+    from .errors import FormatError
+
+    for n, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        if '"' not in line:
+            yield n, line.split(",")
+            continue
+        try:
+            yield n, next(csv.reader([line]), [])
+        except csv.Error as exc:
+            raise FormatError(f"{source}: line {n}: not a CSV row ({exc})") from None
 
 
 def sha256_file(path: str | os.PathLike[str]) -> str:
@@ -95,15 +129,24 @@ def _umask() -> int:
     return mask
 
 
+def temp_prefix(path: str | os.PathLike[str], tag: str = "") -> str:
+    """Name prefix of the temporary files :func:`atomic_path` makes for ``path``."""
+    return f".{Path(path).name}.{tag}"
+
+
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike[str], overwrite: bool = False) -> Iterator[Path]:
+def atomic_path(
+    path: str | os.PathLike[str], overwrite: bool = False, tag: str = ""
+) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
 
     Use for writers that need a file name (h5py, matplotlib).  On any exception
-    the temporary file is removed and ``path`` is left untouched.
+    the temporary file is removed and ``path`` is left untouched.  The temporary file is
+    named ``.<name>.<tag>XXXXXXXX.tmp`` (:func:`temp_prefix`), so that a writer can find
+    the ones a killed process left behind.
     """
     dest = check_output(path, overwrite)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    fd, tmp = tempfile.mkstemp(prefix=temp_prefix(dest, tag), suffix=".tmp", dir=dest.parent)
     os.close(fd)
     # mkstemp creates 0600; give the output the permissions a plain open() would.
     os.chmod(tmp, 0o666 & ~_umask())
@@ -141,6 +184,57 @@ def write_text(path: str | os.PathLike[str], text: str, overwrite: bool = False)
 
 
 def write_json(path: str | os.PathLike[str], obj: Any, overwrite: bool = False) -> Path:
-    """Write ``obj`` as indented JSON atomically (NaN and infinity are refused)."""
-    text = json.dumps(obj, indent=2, allow_nan=False, sort_keys=False) + "\n"
+    """Write ``obj`` as indented JSON atomically (NaN and infinity are refused).
+
+    Raises
+    ------
+    NonFiniteValueError
+        Naming the file, when ``obj`` holds NaN or infinity (nothing is written).
+    """
+    try:
+        text = json.dumps(obj, indent=2, allow_nan=False, sort_keys=False) + "\n"
+    except ValueError:
+        bad = ", ".join(non_finite_keys(obj)[:5])
+        raise NonFiniteValueError(
+            f"{path}: refusing to write NaN or infinity into JSON (at {bad or 'a value'})"
+        ) from None
     return write_text(path, text, overwrite)
+
+
+def non_finite_keys(obj: Any, prefix: str = "") -> list[str]:
+    """Dotted paths of the NaN or infinite floats in nested dicts and lists (for messages)."""
+    import math
+
+    if isinstance(obj, float):
+        return [] if math.isfinite(obj) else [prefix.rstrip(".") or "value"]
+    if isinstance(obj, dict):
+        return [k for key, v in obj.items() for k in non_finite_keys(v, f"{prefix}{key}.")]
+    if isinstance(obj, list | tuple):
+        return [k for i, v in enumerate(obj) for k in non_finite_keys(v, f"{prefix}{i}.")]
+    try:
+        import numpy as np
+
+        if isinstance(obj, np.ndarray | np.generic) and obj.dtype.kind in "fc":
+            return [] if bool(np.all(np.isfinite(obj))) else [prefix.rstrip(".") or "value"]
+    except ImportError:  # pragma: no cover - numpy is a dependency
+        pass
+    return []
+
+
+def refuse_non_finite(values: Any, what: str) -> None:
+    """The last line of defence of every writer: raise when ``values`` hold NaN or infinity.
+
+    Raises
+    ------
+    NonFiniteValueError
+        Naming ``what`` (e.g. ``"command file out.txt"``) and the first bad index.
+    """
+    import numpy as np
+
+    a = np.asarray(values, dtype=float)
+    bad = np.flatnonzero(~np.isfinite(a.ravel()))
+    if bad.size:
+        raise NonFiniteValueError(
+            f"{what}: refusing to write a non-finite value ({a.ravel()[bad[0]]!r} at index "
+            f"{int(bad[0])}; {bad.size} in all): an upstream input is out of range"
+        )

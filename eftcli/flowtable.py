@@ -11,8 +11,6 @@ the nonlinear compensation (Section 5.5.2) would be ambiguous.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import os
 from dataclasses import dataclass, field
@@ -20,8 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .data import Provenance
-from .errors import FormatError, OptionError
-from .fileio import read_text, sha256_file
+from .errors import FormatError, OptionError, quoted
+from .fileio import csv_rows, read_text, refuse_non_finite, sha256_file
+from .limits import MAX_FLOW_TABLE_POINTS, max_magnitude
 
 #: Control points of the thesis's flow tables: -1.0, -0.9, ..., 1.0 (21 points).
 CONTROL_POINTS = np.round(np.linspace(-1.0, 1.0, 21), 10)
@@ -193,45 +192,59 @@ def _parse_bool(text: str, where: str) -> bool:
         return True
     if t in ("false", "0", "no", ""):
         return False
-    raise FormatError(f"{where}: extrapolated must be true or false, got {text!r}")
+    raise FormatError(f"{where}: extrapolated must be true or false, got {quoted(text)}")
 
 
 def read_flow_table(path: str | os.PathLike[str], allow_flat: bool = False) -> FlowCurve:
     """Read a flow-table CSV (columns ``spool``, ``flow`` [in^3/s], optional ``extrapolated``).
 
+    A UTF-8 byte-order mark and LF, CRLF or CR line ends are accepted; ``#`` lines are
+    comments.  Messages give the file's own line numbers.
+
     Raises
     ------
     FormatError
         Naming the file and line, for a missing column, a non-numeric or non-finite
-        value, spool not running -1 to 1 in increasing order, or a flow that is not
-        strictly increasing (unless ``allow_flat``).
+        value, a flow beyond +-1e6 in^3/s, more than
+        :data:`~eftcli.limits.MAX_FLOW_TABLE_POINTS` points, spool not running -1 to 1 in
+        increasing order, or a flow that is not strictly increasing (unless ``allow_flat``).
     """
-    text = read_text(path)
-    reader = csv.reader(io.StringIO(text))
-    rows = [r for r in reader]
-    rows = [
-        r
-        for r in rows
-        if r and not (len(r) == 1 and not r[0].strip()) and not r[0].lstrip().startswith("#")
-    ]
+    rows = []
+    for n, cells in csv_rows(read_text(path), path):
+        rows.append((n, cells))
+        if len(rows) > MAX_FLOW_TABLE_POINTS.value + 1:
+            raise FormatError(
+                f"{path}: more than {MAX_FLOW_TABLE_POINTS.value:g} points; {MAX_FLOW_TABLE_POINTS.rule}"
+            )
     if not rows:
         raise FormatError(f"{path}: empty flow table")
-    header = [h.strip().lower() for h in rows[0]]
+    first, cells = rows[0]
+    header = [h.strip().lower() for h in cells]
     for col in ("spool", "flow"):
         if col not in header:
-            raise FormatError(f"{path}: line 1: missing column {col!r} (have {', '.join(header)})")
+            raise FormatError(
+                f"{path}: line {first}: missing column {col!r} (have {quoted(', '.join(header))})"
+            )
     i_s, i_q = header.index("spool"), header.index("flow")
     i_e = header.index("extrapolated") if "extrapolated" in header else None
+    limit = max_magnitude("in^3/s")
     spool, flow, ext = [], [], []
-    # Line numbers count non-comment rows; good enough to locate a bad value.
-    for n, row in enumerate(rows[1:], start=2):
+    for n, row in rows[1:]:
         where = f"{path}: line {n}"
         try:
             s, q = float(row[i_s]), float(row[i_q])
         except (ValueError, IndexError):
-            raise FormatError(f"{where}: spool and flow must be numbers, got {row!r}") from None
+            raise FormatError(
+                f"{where}: spool and flow must be numbers, got {quoted(','.join(row))}"
+            ) from None
         if not (math.isfinite(s) and math.isfinite(q)):
-            raise FormatError(f"{where}: spool and flow must be finite, got {row!r}")
+            raise FormatError(
+                f"{where}: spool and flow must be finite, got {quoted(','.join(row))}"
+            )
+        if abs(q) > limit:
+            raise FormatError(
+                f"{where}: flow {q:g} in^3/s is beyond the physical range +-{limit:g} in^3/s"
+            )
         spool.append(s)
         flow.append(q)
         ext.append(_parse_bool(row[i_e], where) if i_e is not None and i_e < len(row) else False)
@@ -242,3 +255,15 @@ def read_flow_table(path: str | os.PathLike[str], allow_flat: bool = False) -> F
         Provenance(str(path), sha256_file(path)),
         allow_flat,
     )
+
+
+def check_curve_columns(spool: np.ndarray, flow: np.ndarray, what: str) -> None:
+    """The last line of defence of a flow-table writer: spool and flow finite and in range.
+
+    Raises
+    ------
+    NonFiniteValueError
+        For a NaN or infinite spool or flow (the file would not read back).
+    """
+    refuse_non_finite(spool, f"{what}: spool column")
+    refuse_non_finite(flow, f"{what}: flow column")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,16 +29,35 @@ import numpy as np
 
 from .constants import COMMAND_DT, G
 from .data import Provenance, Trace
-from .errors import FormatError, LimitExceededError, OptionError
-from .fileio import read_text, sha256_file, write_text
+from .errors import FormatError, LimitExceededError, OptionError, quoted
+from .fileio import read_text, refuse_non_finite, sha256_file, write_text
+from .limits import MAX_SAMPLES, TIME_STEP, max_magnitude
 
 #: Lines 4-10 of a command file are blank; values start on this line (1-based).
 FIRST_VALUE_LINE = 11
 
 
 # -- reading and writing ---------------------------------------------------------------------
+#: Longest note line (line 1) accepted and written, characters.
+MAX_NOTE_CHARS = 4096
+_COUNT = re.compile(r"^\+?[0-9]{1,30}$")
+
+
+def _check_values(values: np.ndarray, where: Callable[[int], str]) -> None:
+    """Every force finite and within the physical range of a force command (kip)."""
+    limit = max_magnitude("kip")
+    bad = np.flatnonzero(~(np.abs(values) <= limit))
+    if bad.size:
+        k = int(bad[0])
+        raise FormatError(
+            f"{where(k)}: force {values[k]:g} kip is beyond the physical range +-{limit:g} kip"
+        )
+
+
 def read_command(path: str | os.PathLike[str]) -> Trace:
     """Read an Appendix 5 command file.
+
+    A UTF-8 byte-order mark and LF, CRLF or CR line ends are accepted.
 
     Returns
     -------
@@ -47,44 +67,47 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
     Raises
     ------
     FormatError
-        Naming the file and line: a first line without ``#``, a non-integer or
-        non-positive N, a non-positive or non-numeric time step, a non-blank line
-        among lines 4-10, a non-numeric or non-finite value, or a value count that
-        differs from N.
+        Naming the file and line: a first line without ``#`` (or longer than
+        :data:`MAX_NOTE_CHARS`), an N that is not an integer from 2 to
+        :data:`~eftcli.limits.MAX_SAMPLES`, a time step that is not a number within
+        :data:`~eftcli.limits.TIME_STEP`, a non-blank line among lines 4-10, a value that is
+        not a number or beyond +-1e5 kip, or a value count that differs from N.
     """
     p = Path(path)
     lines = read_text(p).splitlines()
     if not lines or not lines[0].startswith("#"):
         raise FormatError(f"{p}: line 1: a command file starts with a note beginning with '#'")
+    if len(lines[0]) > MAX_NOTE_CHARS:
+        raise FormatError(
+            f"{p}: line 1: the note has {len(lines[0])} characters, at most {MAX_NOTE_CHARS}"
+        )
     if len(lines) < 3:
         raise FormatError(f"{p}: too short: expected N on line 2 and the time step on line 3")
     n_text, dt_text = lines[1].strip(), lines[2].strip()
-    try:
-        n = int(n_text)
-    except ValueError:
-        raise FormatError(
-            f"{p}: line 2: number of points must be an integer, got {n_text!r}"
-        ) from None
+    if not _COUNT.match(n_text):
+        raise FormatError(f"{p}: line 2: number of points must be an integer, got {quoted(n_text)}")
+    n = int(n_text)
     if n < 2:
         raise FormatError(f"{p}: line 2: number of points must be at least 2, got {n}")
+    if n > MAX_SAMPLES.value:
+        raise FormatError(f"{p}: line 2: N = {n} points; {MAX_SAMPLES.rule}")
     try:
         dt = float(dt_text)
     except ValueError:
-        raise FormatError(f"{p}: line 3: time step must be a number (s), got {dt_text!r}") from None
-    if not (math.isfinite(dt) and dt > 0):
-        raise FormatError(f"{p}: line 3: time step must be positive, got {dt_text!r}")
+        raise FormatError(
+            f"{p}: line 3: time step must be a number (s), got {quoted(dt_text)}"
+        ) from None
+    dt = TIME_STEP.check(dt, f"{p}: line 3", FormatError)
     for i in range(3, FIRST_VALUE_LINE - 1):
         if i < len(lines) and lines[i].strip():
             raise FormatError(
-                f"{p}: line {i + 1}: lines 4-10 must be blank, got {lines[i].strip()!r}"
+                f"{p}: line {i + 1}: lines 4-10 must be blank, got {quoted(lines[i].strip())}"
             )
-    body = lines[FIRST_VALUE_LINE - 1 :]
-    values = np.empty(n)
-    count = 0
-    for j, raw in enumerate(body):
+    values: list[float] = []
+    for j, raw in enumerate(lines[FIRST_VALUE_LINE - 1 :]):
         text = raw.strip()
         lineno = FIRST_VALUE_LINE + j
-        if count >= n:
+        if len(values) >= n:
             if text:
                 raise FormatError(f"{p}: line {lineno}: line 2 says N={n} but more values follow")
             continue
@@ -93,15 +116,16 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
         try:
             v = float(text)
         except ValueError:
-            raise FormatError(f"{p}: line {lineno}: not a number: {text!r}") from None
+            raise FormatError(f"{p}: line {lineno}: not a number: {quoted(text)}") from None
         if not math.isfinite(v):
-            raise FormatError(f"{p}: line {lineno}: non-finite value {text!r}")
-        values[count] = v
-        count += 1
-    if count != n:
-        raise FormatError(f"{p}: line 2 says N={n} but the file holds {count} values")
+            raise FormatError(f"{p}: line {lineno}: non-finite value {quoted(text)}")
+        values.append(v)
+    if len(values) != n:
+        raise FormatError(f"{p}: line 2 says N={n} but the file holds {len(values)} values")
+    samples = np.array(values)
+    _check_values(samples, lambda k: f"{p}: line {FIRST_VALUE_LINE + k}")
     prov = Provenance(str(p), sha256_file(p), lines[0][1:].strip())
-    return Trace(values, dt, "kip", name="force", provenance=prov)
+    return Trace(samples, dt, "kip", name="force", provenance=prov)
 
 
 _NOTE_MASS = re.compile(r"mass ([-+0-9.eE]+) kip\*s\^2/in")
@@ -117,8 +141,11 @@ def mass_warnings(trace: Trace, mass: float) -> list[str]:
     m = _NOTE_MASS.search(trace.provenance.description)
     if m is None:
         return []
-    made_for = float(m.group(1))
-    if abs(made_for - mass) <= 0.01 * mass:
+    try:
+        made_for = float(m.group(1))
+    except ValueError:  # e.g. "mass 1.2.3": a damaged note is not compared
+        return []
+    if not math.isfinite(made_for) or abs(made_for - mass) <= 0.01 * mass:
         return []
     return [
         f"{Path(trace.provenance.source).name} was made for a mass of {made_for:.6g} kip*s^2/in, "
@@ -128,10 +155,31 @@ def mass_warnings(trace: Trace, mass: float) -> list[str]:
 
 
 def format_command(trace: Trace, note: str) -> str:
-    """Return the Appendix 5 text of a force trace (values with 10 significant digits)."""
+    """Return the Appendix 5 text of a force trace (values with 10 significant digits).
+
+    The last line of defence before a file the signal generator plays: the trace must
+    read back with :func:`read_command` - from 2 to :data:`~eftcli.limits.MAX_SAMPLES`
+    finite forces within +-1e5 kip at a time step within :data:`~eftcli.limits.TIME_STEP`.
+
+    Raises
+    ------
+    NonFiniteValueError
+        For a NaN or infinite force.
+    OptionError
+        For forces not in kip, a point count, force or time step out of range.
+    """
     if trace.units != "kip":
         raise OptionError(f"a command file holds forces in kip, got {trace.units}")
+    refuse_non_finite(trace.samples, "command file")
+    if not 2 <= trace.npts <= MAX_SAMPLES.value:
+        raise OptionError(
+            f"a command file holds 2 to {MAX_SAMPLES.value:g} points, got {trace.npts}"
+        )
+    TIME_STEP.check(trace.dt, "command file", OptionError)
+    _check_values(trace.samples, lambda k: f"command file, point {k + 1}")
     note_line = "# " + " ".join(note.split())  # one line: newlines in the note are folded
+    if len(note_line) > MAX_NOTE_CHARS:
+        note_line = note_line[: MAX_NOTE_CHARS - 3] + "..."
     values = [_fmt_value(v) for v in trace.samples]
     return (
         "\n".join([note_line, str(trace.npts), repr(float(trace.dt)), *([""] * 7), *values]) + "\n"

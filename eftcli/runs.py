@@ -30,8 +30,6 @@ the provenance history, and the source file's SHA-256 in ``provenance.sha256``.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import os
 import re
@@ -42,8 +40,9 @@ from pathlib import Path
 import numpy as np
 
 from .data import Provenance, Run
-from .errors import FormatError, OptionError
-from .fileio import check_input, read_text, sha256_file
+from .errors import FormatError, OptionError, quoted
+from .fileio import check_input, csv_rows, read_text, sha256_file
+from .limits import MAX_MAGNITUDE, MAX_MAGNITUDE_OTHER, MAX_SAMPLES, MAX_TIME, TIME_STEP
 
 #: Units of the channels the simulator writes and the identify commands read.
 DEFAULT_UNITS: dict[str, str] = {
@@ -133,6 +132,10 @@ def parse_scale(items: Iterable[str], option: str = "--scale") -> dict[str, floa
     return out
 
 
+#: Longest column name accepted (a longer one is a damaged header, not a channel).
+MAX_NAME_CHARS = 80
+
+
 def _split_header(cell: str) -> tuple[str, str | None]:
     m = _UNIT_IN_HEADER.match(cell)
     if m:
@@ -141,16 +144,19 @@ def _split_header(cell: str) -> tuple[str, str | None]:
 
 
 def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], list[int]]:
-    """Columns, units from the header, and the file line number of each data row."""
-    text = read_text(path)
-    lines = text.splitlines()
+    """Columns, units from the header, and the file line number of each data row.
+
+    A UTF-8 byte-order mark and LF, CRLF or CR line ends are accepted (:func:`read_text`).
+    """
     rows: list[list[str]] = []
     line_no: list[int] = []
-    for n, line in enumerate(lines, start=1):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        rows.append(next(csv.reader(io.StringIO(line))))
+    for n, cells in csv_rows(read_text(path), path):
+        rows.append(cells)
         line_no.append(n)
+        if len(rows) > MAX_SAMPLES.value + 1:
+            raise FormatError(
+                f"{path}: more than {MAX_SAMPLES.value:,} rows ({MAX_SAMPLES.text()})"
+            )
     if not rows:
         raise FormatError(f"{path}: empty file (expected a header row and data)")
     header = [_split_header(c) for c in rows[0]]
@@ -158,6 +164,11 @@ def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], list[i
     for i, name in enumerate(names):
         if not name:
             raise FormatError(f"{path}: line {line_no[0]}: column {i + 1} has no name")
+        if len(name) > MAX_NAME_CHARS:
+            raise FormatError(
+                f"{path}: line {line_no[0]}: column {i + 1} has a name of {len(name)} "
+                f"characters (at most {MAX_NAME_CHARS}): {quoted(name, 40)}"
+            )
         try:
             float(name)
         except ValueError:
@@ -181,47 +192,135 @@ def _read_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], list[i
                 data[r, c] = float(cell)
             except ValueError:
                 raise FormatError(
-                    f"{path}: line {n}, column {names[c]!r}: {cell!r} is not a number"
+                    f"{path}: line {n}, column {names[c]!r}: {quoted(cell)} is not a number"
                 ) from None
     columns = {name: data[:, c] for c, name in enumerate(names)}
-    units = {name: unit for name, unit in header if unit is not None}
+    units = {name: unit[:MAX_NAME_CHARS] for name, unit in header if unit is not None}
     return columns, units, line_no[1:]
 
 
-def _read_hdf5(
-    path: Path, time: str, need_time: bool = True
+def _h5_scalar(value: object) -> float | None:
+    """A numeric HDF5 attribute as a float (``None`` when it is not a real number)."""
+    a = np.asarray(value)
+    if a.size != 1 or a.dtype.kind not in "iuf":
+        return None
+    v = float(a.reshape(()))
+    return v if math.isfinite(v) else None
+
+
+def _h5_text(value: object) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    if isinstance(value, str):
+        return value
+    a = np.asarray(value)
+    if a.size == 1 and a.dtype.kind in "SUO":
+        return _h5_text(a.reshape(()).item())
+    return str(value)
+
+
+def _hdf5_columns(
+    path: Path, time: str, need_time: bool
 ) -> tuple[dict[str, np.ndarray], dict[str, str], float | None]:
+    """The root datasets of a lab-run HDF5 file (runs in :func:`bounded_call`'s child)."""
     import h5py
 
     columns: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
     try:
-        with h5py.File(path, "r") as fh:
-            for name, obj in fh.items():
-                if not isinstance(obj, h5py.Dataset):
-                    continue
-                a = np.asarray(obj[()], dtype=float)
-                if a.ndim != 1:
-                    raise FormatError(f"{path}: dataset {name!r} must be 1-D, has shape {a.shape}")
-                columns[name] = a
-                u = obj.attrs.get("units")
-                if u is not None:
-                    units[name] = u.decode() if isinstance(u, bytes) else str(u)
-            dt = None
-            if need_time and time not in columns:
-                if "dt" in fh.attrs:
-                    dt = float(fh.attrs["dt"])
-                elif "rate" in fh.attrs:
-                    dt = 1.0 / float(fh.attrs["rate"])
-                else:
-                    raise FormatError(
-                        f"{path}: no {time!r} dataset and no root attribute 'dt' (s) or 'rate' (Hz)"
-                    )
+        fh = h5py.File(path, "r")
     except OSError as exc:
         raise FormatError(f"{path}: not a readable HDF5 file ({exc})") from None
+    with fh:
+        for name in fh:
+            if not isinstance(fh.get(name, getlink=True), h5py.HardLink):
+                continue  # soft and external links are not channels of this file
+            obj = fh[name]
+            if not isinstance(obj, h5py.Dataset):
+                continue
+            shown = quoted(name, 40)
+            kind = obj.dtype.kind
+            if kind not in "biuf" or obj.dtype.names is not None:
+                raise FormatError(
+                    f"{path}: dataset {shown} holds {obj.dtype} values, not numbers "
+                    "(a channel is a 1-D numeric dataset)"
+                )
+            if len(obj.shape) != 1:
+                raise FormatError(f"{path}: dataset {shown} must be 1-D, has shape {obj.shape}")
+            if obj.shape[0] > MAX_SAMPLES.value:
+                raise FormatError(
+                    f"{path}: dataset {shown} has {obj.shape[0]:,} samples ({MAX_SAMPLES.text()})"
+                )
+            if len(name) > MAX_NAME_CHARS:
+                raise FormatError(
+                    f"{path}: dataset {shown}: a name of {len(name)} characters "
+                    f"(at most {MAX_NAME_CHARS})"
+                )
+            columns[name] = np.asarray(obj[()], dtype=float)
+            u = obj.attrs.get("units")
+            if u is not None:
+                units[name] = _h5_text(u)[:MAX_NAME_CHARS]
+        dt = None
+        if need_time and time not in columns:
+            if "dt" in fh.attrs:
+                dt = _h5_scalar(fh.attrs["dt"])
+                if dt is None:
+                    raise FormatError(f"{path}: root attribute 'dt' (s) is not a finite number")
+            elif "rate" in fh.attrs:
+                rate = _h5_scalar(fh.attrs["rate"])
+                if rate is None or rate <= 0:
+                    raise FormatError(
+                        f"{path}: root attribute 'rate' (Hz) must be a positive number, got "
+                        f"{quoted(fh.attrs['rate'], 40)}"
+                    )
+                dt = 1.0 / rate
+            else:
+                raise FormatError(
+                    f"{path}: no {time!r} dataset and no root attribute 'dt' (s) or 'rate' (Hz)"
+                )
+    return columns, units, dt
+
+
+def _read_hdf5(
+    path: Path, time: str, need_time: bool = True
+) -> tuple[dict[str, np.ndarray], dict[str, str], float | None]:
+    """Root datasets, their units and the time step attribute, read with a time limit
+    (:mod:`eftcli.bounded`: a damaged file can hang the HDF5 library)."""
+    from .bounded import bounded_call, read_timeout
+
+    columns, units, dt = bounded_call(
+        _hdf5_columns,
+        path,
+        time,
+        need_time,
+        timeout=read_timeout(path.stat().st_size),
+        what=str(path),
+    )
     if not columns:
         raise FormatError(f"{path}: no datasets in the root group")
     return columns, units, dt
+
+
+def _check_magnitudes(
+    path: Path,
+    columns: Mapping[str, np.ndarray],
+    units: Mapping[str, str],
+    where: Callable[[int], str],
+) -> None:
+    """Refuse a channel value beyond the physical range of its unit (:data:`MAX_MAGNITUDE`)."""
+    for name, a in columns.items():
+        unit = units.get(name, "")
+        limit = _MAGNITUDE.get(_canonical_unit(unit), MAX_MAGNITUDE_OTHER)
+        bad = np.flatnonzero(~(np.abs(a) <= limit))
+        if bad.size:
+            k = int(bad[0])
+            raise FormatError(
+                f"{path}: {where(k)}, column {name!r}: {a[k]:g} {unit} is beyond the physical "
+                f"range +-{limit:g} {unit} (a unit mistake, or a damaged file?)"
+            )
+
+
+_MAGNITUDE = {_canonical_unit(u): v for u, v in MAX_MAGNITUDE.items()}
 
 
 def _check_time(path: Path, t: np.ndarray, where: Callable[[int], str]) -> tuple[float, float]:
@@ -373,11 +472,19 @@ def read_run(
     if time_factor is not None:
         history.append(f"time scaled by {time_factor:g} (to s)")
     if time in columns:
-        t0, dt = _check_time(p, columns.pop(time), where)
+        t = columns.pop(time)
+        beyond = np.flatnonzero(~(np.abs(t) <= MAX_TIME.value))
+        if beyond.size:
+            k = int(beyond[0])
+            raise FormatError(f"{p}: {where(k)}: time {t[k]:g} s is beyond +-{MAX_TIME.value:g} s")
+        t0, dt = _check_time(p, t, where)
+        what = f"{p}: time column {time!r}"
     else:
-        if dt_attr is None or not (math.isfinite(dt_attr) and dt_attr > 0):
-            raise FormatError(f"{p}: time step must be positive, got {dt_attr!r} s")
+        if dt_attr is None:
+            raise FormatError(f"{p}: no time step (root attribute 'dt' or 'rate')")
         t0, dt = 0.0, float(dt_attr)
+        what = f"{p}: root attribute 'dt' or 'rate'"
+    dt = TIME_STEP.check(dt, what, FormatError)
     if not columns:
         raise FormatError(f"{p}: no channels besides the time column {time!r}")
     for name in require:
@@ -397,6 +504,7 @@ def read_run(
         unit_map[name] = expected.get(
             name, DEFAULT_UNITS.get(name, f"{unit_map[name] or '1'} x {factor:g}")
         )
+    _check_magnitudes(p, columns, unit_map, where)
     fmt = "HDF5" if is_hdf5 else "CSV"
     prov = Provenance(
         str(p), sha, f"{fmt} lab run, {npts} samples at {1.0 / dt:g} Hz", tuple(history)
@@ -461,7 +569,8 @@ def read_table(
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
             where = f"line {line_no[bad[0]]}" if line_no is not None else f"row {bad[0]}"
-            raise FormatError(f"{p}: {where}, column {name!r}: missing value (NaN)")
+            what = "missing value (NaN)" if np.isnan(a[bad[0]]) else "infinite value"
+            raise FormatError(f"{p}: {where}, column {name!r}: {what}")
     n = lengths.pop()
     if n < min_samples:
         raise FormatError(f"{p}: {n} rows, at least {min_samples} needed")
@@ -477,6 +586,12 @@ def read_table(
     unit_map = {nm: declared.get(nm, expected.get(nm, DEFAULT_UNITS.get(nm, ""))) for nm in columns}
     for name in scale or {}:
         unit_map[name] = expected.get(name, DEFAULT_UNITS.get(name, unit_map[name]))
+    _check_magnitudes(
+        p,
+        columns,
+        unit_map,
+        lambda k: f"line {line_no[k]}" if line_no is not None else f"row {k}",
+    )
     return ColumnTable(
         columns, unit_map, Provenance(str(p), sha, f"table, {n} rows", tuple(history))
     )

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FormatError, OptionError
-from .fileio import check_input
+from .fileio import check_input, read_text
 from .store import record_result
 
 
@@ -27,9 +27,10 @@ def _read_csv_table(path: Path) -> dict[str, np.ndarray]:
     import pandas as pd
 
     try:
-        df = pd.read_csv(path, comment="#")
-    except (ValueError, pd.errors.ParserError) as exc:
-        raise FormatError(f"{path}: not a readable CSV table ({exc})") from None
+        df = pd.read_csv(path, comment="#", encoding="utf-8-sig")
+    except (ValueError, OverflowError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        text = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
+        raise FormatError(f"{path}: not a readable CSV table ({text})") from None
     cols: dict[str, np.ndarray] = {}
     for c in df.columns:
         s = df[c]
@@ -51,30 +52,46 @@ def _h5_attr(value: Any) -> Any:
     if isinstance(value, str):
         try:
             return json.loads(value) if value[:1] in "{[" else value
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # not JSON after all: kept as text
             return value
     if isinstance(value, np.ndarray):
         return value.tolist()
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _read_h5_table(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict[str, Any]]:
+def _h5_table(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict[str, Any]]:
+    """The top-level 1-D numeric datasets and root attributes (in the bounded child)."""
     import h5py
 
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
-    attrs: dict[str, Any] = {}
     try:
-        with h5py.File(path, "r") as f:
-            attrs = {str(k): _h5_attr(v) for k, v in f.attrs.items()}
-            for name, ds in f.items():
-                if isinstance(ds, h5py.Dataset) and ds.ndim == 1 and ds.dtype.kind in "biuf":
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise FormatError(f"{path}: not a readable HDF5 file ({exc})") from None
+    with f:
+        attrs = {str(k): _h5_attr(v) for k, v in f.attrs.items()}
+        for name in f:
+            if not isinstance(f.get(name, getlink=True), h5py.HardLink):
+                continue
+            ds = f[name]
+            if isinstance(ds, h5py.Dataset) and ds.ndim == 1 and ds.dtype.kind in "biuf":
+                if ds.dtype.names is None:
                     cols[name] = ds[()]
                     u = ds.attrs.get("units", ds.attrs.get("unit"))
                     if u is not None:
-                        units[name] = u.decode() if isinstance(u, bytes) else str(u)
-    except OSError as exc:
-        raise FormatError(f"{path}: not a readable HDF5 file ({exc})") from None
+                        units[name] = (
+                            u.decode("utf-8", "replace") if isinstance(u, bytes) else str(u)
+                        )
+    return cols, units, attrs
+
+
+def _read_h5_table(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict[str, Any]]:
+    from .bounded import bounded_call, read_timeout
+
+    cols, units, attrs = bounded_call(
+        _h5_table, path, timeout=read_timeout(path.stat().st_size), what=str(path)
+    )
     if not cols:
         raise FormatError(f"{path}: no 1-D numeric datasets at the top level")
     lengths = {v.size for v in cols.values()}
@@ -128,8 +145,9 @@ def _import_text(
 
 
 def _table_name(path: Path) -> str:
-    name = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)
-    return name
+    """A campaign table name from a file name: letters, digits, '_', '-', '.' (not dots only)."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", path.stem)[:100]
+    return name if name.strip(".") else "table"
 
 
 def import_files(
@@ -183,9 +201,13 @@ def import_files(
         ext = p.suffix.lower()
         if ext == ".json":
             try:
-                obj = json.loads(p.read_text(encoding="utf-8"))
-            except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-                raise FormatError(f"{p}: invalid JSON ({exc})") from None
+                obj = json.loads(read_text(p))
+            except json.JSONDecodeError as exc:
+                raise FormatError(f"{p}: invalid JSON ({exc.msg}, line {exc.lineno})") from None
+            except ValueError as exc:  # e.g. an integer of more than 4300 digits
+                raise FormatError(f"{p}: invalid JSON ({str(exc)[:100]})") from None
+            except RecursionError:
+                raise FormatError(f"{p}: invalid JSON (nested too deeply)") from None
             if not isinstance(obj, dict):
                 raise FormatError(f"{p}: the JSON must be an object {{key: value}}")
             u = obj.pop("units", None)
@@ -211,9 +233,12 @@ def import_files(
                 if how != "given":
                     derived.append(key)
             result["spring"] = cfg.spring
-            result["natural_frequency_hz"] = cfg.natural_frequency_hz()
-            all_units["natural_frequency_hz"] = "Hz"
-            result["derived_keys"] = [*derived, "spring", "natural_frequency_hz"]
+            derived.append("spring")
+            if cfg.has("structure.stiffness") and cfg.has("structure.mass"):
+                result["natural_frequency_hz"] = cfg.natural_frequency_hz()
+                all_units["natural_frequency_hz"] = "Hz"
+                derived.append("natural_frequency_hz")
+            result["derived_keys"] = derived
         elif ext in _TEXT_SUFFIXES:
             _import_text(p, result, all_units, tables)
     if values:

@@ -234,13 +234,13 @@ def test_declared_units_must_match_the_analysis_unless_scaled(tmp_path):
     # Other spellings of the same unit, and undeclared units, are accepted.
     q = _write_csv(tmp_path / "ok.csv", ["time (sec)", "displacement (inches)", "spool"], rows)
     assert read_run(q, units=want).units["displacement"] == "inches"
-    ms = _write_csv(tmp_path / "ms.csv", ["time [ms]", "displacement", "spool"], rows)
+    rows_ms = [(f"{1e3 * ti:.1f}", d, v) for (_, d, v), ti in zip(rows, t, strict=True)]
+    ms = _write_csv(tmp_path / "ms.csv", ["time [ms]", "displacement", "spool"], rows_ms)
     with pytest.raises(FormatError, match=r"time column 'time' is in 'ms'; it must be in s"):
         read_run(ms)
-    # A time column in ms is converted with --scale time=0.001 (the values here are the
-    # same numbers, so the step reads 1000x shorter: 5 us).
+    # A time column in ms is converted with --scale time=0.001.
     run_ms = read_run(ms, scale={"time": 1e-3})
-    assert run_ms.dt == pytest.approx(0.005e-3)
+    assert run_ms.dt == pytest.approx(0.005)
     assert any("time scaled" in h for h in run_ms.provenance.history)
     static = _write_csv(tmp_path / "static.csv", ["displacement", "force [kN]"], [(1, 2)] * 4)
     with pytest.raises(FormatError, match=r"column 'force' is recorded in 'kN'"):

@@ -87,13 +87,41 @@ def command_line() -> str:
     return shlex.join(["eft", *sys.argv[1:]]) if sys.argv else "eft"
 
 
-def check_outputs(force: bool, *outputs: Path | None) -> None:
-    """Refuse, before any work, outputs that exist without ``--force`` (``None`` entries skipped)."""
+def check_outputs(force: bool, *outputs: Path | None, store: Path | None = None) -> None:
+    """Validate, before any work, everything a command will write (``None`` entries skipped).
+
+    Each command calls this first, so that a command that fails writes nothing: outputs
+    that exist without ``--force``, one file named for two outputs, and a ``--store``
+    campaign file that cannot take a version (:func:`check_store`) are refused here.
+    """
+    from ..errors import OptionError
     from ..fileio import check_output
 
-    for p in outputs:
-        if p is not None:
-            check_output(p, force)
+    given = [p for p in outputs if p is not None]
+    for p in given:
+        check_output(p, force)
+    seen: set[Path] = set()
+    for p in given:
+        key = p.resolve()
+        if key in seen:
+            raise OptionError(f"{p}: named for two outputs of this command")
+        seen.add(key)
+    check_store(store)
+
+
+def check_store(store: Path | None) -> None:
+    """Refuse, before any work, a ``--store`` campaign file that cannot take a version: its
+    directory missing or not writable, the file damaged or not a campaign file
+    (:func:`eftcli.store.check_writable`)."""
+    if store is None:
+        return
+    from ..errors import EftError
+    from ..store import check_writable
+
+    try:
+        check_writable(store)
+    except EftError as exc:
+        raise type(exc)(f"--store {exc}") from None
 
 
 def write_result(out: Path | None, result: dict[str, Any], force: bool) -> None:

@@ -13,6 +13,7 @@ from .common import (
     PLOT,
     STORE,
     check_outputs,
+    check_store,
     command_line,
     note,
     print_table,
@@ -347,14 +348,6 @@ def check(
         note(f"recorded in {store}:{where}")
     if not result.passed:
         raise typer.Exit(EXIT_LIMIT)
-
-
-def check_store(store: Path | None) -> None:
-    """Refuse, before any work, a ``--store`` campaign file in a directory that does not exist."""
-    from ..errors import InputFileError
-
-    if store is not None and not store.parent.is_dir():
-        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
 
 
 #: Units of the scalar keys of the ``eft check`` result.

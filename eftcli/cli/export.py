@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from ..limits import OFFSET_AVERAGING_TIME, SIGNAL_RANGE
-from .common import CONFIG, FORCE, STORE, command_line, note, print_table
+from .common import CONFIG, FORCE, STORE, check_outputs, command_line, note, print_table
 
 
 def header(
@@ -24,10 +24,9 @@ def header(
     """Write a drop-in eft_nonlinear.h (Appendix 6) from a flow table and the system file."""
     from ..config import load_system
     from ..export.header import export_header
-    from ..fileio import check_output
     from ..flowtable import read_flow_table
 
-    check_output(out, force)
+    check_outputs(force, out, store=store)
     cfg = load_system(config)
     curve = read_flow_table(flow_table)
     res = export_header(curve, cfg, out, force)
@@ -108,6 +107,7 @@ def compensator(
     from ..export.compensator import export_compensator
     from ..flowtable import read_flow_table
 
+    check_outputs(force, store=store)
     cfg = load_system(config)
     curve = None if flow is None else read_flow_table(flow)
     res = export_compensator(

@@ -101,7 +101,7 @@ def valve(
     """Servovalve dynamics from a sinesweep: H1 response, Eq. (A3.4) fit, delay (Eq. 4.6)."""
     from ..identify.valve import FIT_ERROR_WARNING, UNITS, identify_valve
 
-    check_outputs(force, out, plot)
+    check_outputs(force, out, plot, store=store)
     cfg = None
     if config is not None:
         from ..config import load_system
@@ -242,7 +242,7 @@ def flow(
     from ..errors import OptionError
     from ..identify.flow import UNITS, identify_flow, write_flow_table
 
-    check_outputs(force, out, json_out, plot)
+    check_outputs(force, out, json_out, plot, store=store)
     cfg = None
     if config is not None:
         from ..config import load_system
@@ -371,7 +371,7 @@ def stiffness(
     from ..identify.structure import STIFFNESS_UNITS, identify_stiffness
     from ..runs import parse_scale, read_table
 
-    check_outputs(force, out, plot)
+    check_outputs(force, out, plot, store=store)
     need = {displacement: "in", force_column: "kip"}
     table = read_table(file, scale=parse_scale(scale or []), require=list(need), units=need)
     r = identify_stiffness(
@@ -473,7 +473,7 @@ def damping(
     from ..identify.springs import read_stiffness_result, spring_model
     from ..identify.structure import DAMPING_UNITS, RESIDUAL_NOISE_WARNING, identify_damping
 
-    check_outputs(force, out, plot)
+    check_outputs(force, out, plot, store=store)
     cfg = None
     if config is not None:
         from ..config import load_system

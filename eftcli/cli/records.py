@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from .common import FORCE, PLOT, note, print_table, warn
+from .common import FORCE, PLOT, check_outputs, note, print_table, warn
 
 
 class Units(StrEnum):
@@ -182,11 +182,10 @@ def make_sweep(
     force: bool = FORCE,
 ) -> None:
     """Write the sinesweep command A sin(2 pi (f_max/T) t^2/2) (kip, Section 4.6)."""
-    from ..fileio import check_output
     from ..force_commands import make_sweep as build
     from ..force_commands import write_command
 
-    check_output(out, force)
+    check_outputs(force, out, plot)
     res = build(amplitude, f_max, duration, dt, taper)
     write_command(out, res.trace, res.note(), overwrite=force)
     print_table(

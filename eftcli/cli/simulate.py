@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG, FORCE, PLOT, STORE, note, print_table, record_step, warn
+from .common import CONFIG, FORCE, PLOT, STORE, check_outputs, note, print_table, record_step, warn
 
 
 class Compensation(StrEnum):
@@ -149,18 +149,13 @@ def simulate(
 ) -> None:
     """Simulate a test on the Chapter 3 model: force tracking, spool demand and response vs expected."""
     from ..config import load_system
-    from ..errors import InputFileError, OptionError
-    from ..fileio import check_output
+    from ..errors import OptionError
     from ..flowtable import read_flow_table
     from ..force_commands import read_command
     from ..simulate import SensorNoise
     from ..simulate.results import SUMMARY_UNITS, rehearse
 
-    check_output(out, force)
-    if plot is not None:
-        check_output(plot, force)
-    if store is not None and not store.resolve().parent.is_dir():
-        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
+    check_outputs(force, out, plot, store=store)
     step_name = "rehearse/" + _step_part(command_file.stem)
     levels = _levels(level)
     if csv and len(levels) > 1:

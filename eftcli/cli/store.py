@@ -170,8 +170,57 @@ def add(
     note(f"recorded {step} ({status}) as {path} in {store}")
 
 
+def check(store: Path = STORE_ARG) -> None:
+    """Verify a campaign file: its checksum, and that every version reads and matches its own
+    content_sha256; exit code 2 (and the last good version) when it is damaged."""
+    from ..errors import DamagedFileError
+    from ..store_integrity import check_campaign
+
+    c = check_campaign(store)
+    print_table(
+        f"{store}: checksum {c.checksum}",
+        [(v.name, v.created_utc or "-", v.state, v.detail or "") for v in c.versions],
+        ("version", "recorded (UTC)", "state", "detail"),
+    )
+    if not c.complete:
+        note(f"the scan stopped early: {c.problem}")
+    if c.ok:
+        note(f"{store}: ok ({len(c.versions)} versions)")
+        return
+    last = c.last_good
+    raise DamagedFileError(
+        f"damaged campaign file {store}: "
+        + (
+            f"last good version {last.name} ({len(c.good)} of {len(c.versions)} versions good)"
+            if last is not None
+            else "no version is readable"
+        )
+        + f"; checksum {c.checksum}; eft store repair copies the good versions to a new file"
+    )
+
+
+def repair(
+    store: Path = STORE_ARG,
+    out: Path = typer.Option(..., "--out", "-o", help="New campaign file to write (HDF5)."),
+    force: bool = FORCE,
+) -> None:
+    """Copy every good version of a damaged campaign file to a new campaign file."""
+    from ..store_integrity import repair_campaign
+
+    r = repair_campaign(store, out, overwrite=force)
+    print_table(
+        f"{out}: {len(r.copied)} versions copied from {store}",
+        [(v.name, v.created_utc, "copied") for v in r.copied]
+        + [(v.name, v.created_utc or "-", f"left: {v.state}") for v in r.left],
+        ("version", "recorded (UTC)", ""),
+    )
+    if not r.complete:
+        note("the scan of the damaged file stopped early: later versions could not be reached")
+    note(f"wrote {out}")
+
+
 def register(app: typer.Typer) -> None:
-    """Add the `store` sub-group (ls, show, export, add) to the root app."""
+    """Add the `store` sub-group (ls, show, export, add, check, repair) to the root app."""
     grp = typer.Typer(
         help="Browse and extend a campaign file (HDF5): every step's results, units, provenance.",
         no_args_is_help=True,
@@ -180,4 +229,6 @@ def register(app: typer.Typer) -> None:
     grp.command("show")(show)
     grp.command("export")(export)
     grp.command("add")(add)
+    grp.command("check")(check)
+    grp.command("repair")(repair)
     app.add_typer(grp, name="store")

@@ -75,7 +75,7 @@ import numpy as np
 
 from ..data import Provenance, Run
 from ..errors import FormatError, OptionError
-from ..flowtable import CONTROL_POINTS, FlowCurve
+from ..flowtable import CONTROL_POINTS, FlowCurve, check_curve_columns
 
 
 @dataclass(frozen=True)
@@ -560,6 +560,7 @@ def _num(v: float) -> str:
 
 def flow_table_csv(result: FlowResult) -> str:
     """The Table A3.1 layout: ``spool,flow,extrapolated,samples,<run>...`` (empty = no value)."""
+    check_curve_columns(result.spool, result.flow, "flow table")
     header = ["spool", "flow", "extrapolated", "samples", *(r.name for r in result.runs)]
     lines = [",".join(header)]
     for i, s in enumerate(result.spool):

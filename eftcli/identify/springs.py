@@ -109,26 +109,45 @@ def read_stiffness_result(path: Any) -> dict[str, float | None]:
     """
     import json
 
+    from ..config import UNIT_RANGES
+    from ..errors import quoted
     from ..fileio import read_text
 
     try:
         data = json.loads(read_text(path))
     except json.JSONDecodeError as exc:
         raise FormatError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise FormatError(f"{path}: not valid JSON ({str(exc)[:100]})") from None
+    except RecursionError:
+        raise FormatError(f"{path}: not valid JSON (nested too deeply)") from None
     if not isinstance(data, dict):
         raise FormatError(f"{path}: expected the JSON object written by eft identify stiffness")
     out: dict[str, float | None] = {}
-    for key in ("stiffness", "stiffness_2", "precompression"):
+    for key, unit in (("stiffness", "kip/in"), ("stiffness_2", "kip/in"), ("precompression", "in")):
         value = data.get(key)
         if value is None and key == "stiffness":
             raise FormatError(
                 f"{path}: no 'stiffness' (kip/in); is it an identify stiffness result?"
             )
-        if value is not None and not (
-            isinstance(value, int | float) and math.isfinite(value) and value > 0
-        ):
-            raise FormatError(f"{path}: {key!r} must be a positive number, got {value!r}")
-        out[key] = None if value is None else float(value)
+        if value is None:
+            out[key] = None
+            continue
+        low, high = UNIT_RANGES[unit]
+        try:
+            v = (
+                float(value)
+                if isinstance(value, int | float) and not isinstance(value, bool)
+                else None
+            )
+        except OverflowError:
+            v = None
+        if v is None or not (math.isfinite(v) and low <= v <= high):
+            raise FormatError(
+                f"{path}: {key!r} must be a positive number from {low:g} to {high:g} {unit}, "
+                f"got {quoted(value, 40)}"
+            )
+        out[key] = v
     if (out["stiffness_2"] is None) != (out["precompression"] is None):
         raise FormatError(f"{path}: 'stiffness_2' and 'precompression' go together")
     return out
