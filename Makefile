@@ -13,7 +13,7 @@ PY := $(VENV)/bin/python
 EFT := $(VENV)/bin/eft
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test lint format bench clean help demo sample-data clean-pipeline \
+.PHONY: venv test lint format bench fuzz clean help demo sample-data clean-pipeline \
 	system valve flow structure gain flow-test commands check header compensator rehearse report
 
 venv: $(STAMP)
@@ -30,15 +30,19 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check eftcli tests benchmarks
-	$(VENV)/bin/ruff format --check eftcli tests benchmarks
+	$(VENV)/bin/ruff check eftcli tests benchmarks fuzz
+	$(VENV)/bin/ruff format --check eftcli tests benchmarks fuzz
 
 format: $(STAMP)
-	$(VENV)/bin/ruff format eftcli tests benchmarks
-	$(VENV)/bin/ruff check --fix eftcli tests benchmarks
+	$(VENV)/bin/ruff format eftcli tests benchmarks fuzz
+	$(VENV)/bin/ruff check --fix eftcli tests benchmarks fuzz
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py
+
+# 10,000+ mutated inputs per reader and 200 kill -9 of campaign writers (fuzz/run.py).
+fuzz: $(STAMP)
+	$(PY) -m fuzz.run
 
 clean:
 	rm -rf build .pytest_cache
@@ -48,6 +52,7 @@ help:
 	@echo "steps (Appendix 3), each re-run only when its inputs changed:"
 	@echo "  system valve flow structure gain flow-test commands check header compensator rehearse report"
 	@echo "make sample-data     regenerate sample_data/ with eft synth (both pipelines)"
+	@echo "make fuzz            10,000+ mutated inputs per reader, 200 kill -9 of campaign writers"
 	@echo "make clean-pipeline  remove build/$(PIPELINE) only; make clean removes build/"
 	@echo "pipelines: $(notdir $(wildcard pipelines/*))"
 
@@ -222,7 +227,7 @@ STEP_STAMPS = $(S)/system $(S)/valve $(S)/flow $(S)/stiffness $(S)/damping $(S)/
 # make reads this file, before it compares dates) only when that line changed.
 same = $(and $(findstring x$(1)x,x$(2)x),$(findstring x$(2)x,x$(1)x))
 track = $(if $(call same,$(strip $(file <$(S)/$(1).opts)),$(strip $(2))),,$(file >$(S)/$(1).opts,$(strip $(2))))
-NON_PIPELINE_GOALS := venv test lint format bench clean help clean-pipeline sample-data
+NON_PIPELINE_GOALS := venv test lint format bench fuzz clean help clean-pipeline sample-data
 ifneq ($(filter-out $(NON_PIPELINE_GOALS),$(or $(MAKECMDGOALS),$(.DEFAULT_GOAL))),)
 ifneq ($(wildcard $(P)/pipeline.mk),)
 $(shell mkdir -p $(S))

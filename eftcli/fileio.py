@@ -235,6 +235,6 @@ def refuse_non_finite(values: Any, what: str) -> None:
     bad = np.flatnonzero(~np.isfinite(a.ravel()))
     if bad.size:
         raise NonFiniteValueError(
-            f"{what}: refusing to write a non-finite value ({a.ravel()[bad[0]]!r} at index "
+            f"{what}: refusing to write a non-finite value ({float(a.ravel()[bad[0]])!r} at index "
             f"{int(bad[0])}; {bad.size} in all): an upstream input is out of range"
         )

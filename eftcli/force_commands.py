@@ -43,13 +43,15 @@ MAX_NOTE_CHARS = 4096
 _COUNT = re.compile(r"^\+?[0-9]{1,30}$")
 
 
-def _check_values(values: np.ndarray, where: Callable[[int], str]) -> None:
+def _check_values(
+    values: np.ndarray, where: Callable[[int], str], error: type[Exception] = FormatError
+) -> None:
     """Every force finite and within the physical range of a force command (kip)."""
     limit = max_magnitude("kip")
     bad = np.flatnonzero(~(np.abs(values) <= limit))
     if bad.size:
         k = int(bad[0])
-        raise FormatError(
+        raise error(
             f"{where(k)}: force {values[k]:g} kip is beyond the physical range +-{limit:g} kip"
         )
 
@@ -154,7 +156,7 @@ def mass_warnings(trace: Trace, mass: float) -> list[str]:
     ]
 
 
-def format_command(trace: Trace, note: str) -> str:
+def format_command(trace: Trace, note: str, what: str = "command file") -> str:
     """Return the Appendix 5 text of a force trace (values with 10 significant digits).
 
     The last line of defence before a file the signal generator plays: the trace must
@@ -170,13 +172,11 @@ def format_command(trace: Trace, note: str) -> str:
     """
     if trace.units != "kip":
         raise OptionError(f"a command file holds forces in kip, got {trace.units}")
-    refuse_non_finite(trace.samples, "command file")
+    refuse_non_finite(trace.samples, what)
     if not 2 <= trace.npts <= MAX_SAMPLES.value:
-        raise OptionError(
-            f"a command file holds 2 to {MAX_SAMPLES.value:g} points, got {trace.npts}"
-        )
-    TIME_STEP.check(trace.dt, "command file", OptionError)
-    _check_values(trace.samples, lambda k: f"command file, point {k + 1}")
+        raise OptionError(f"{what}: holds 2 to {MAX_SAMPLES.value:g} points, got {trace.npts}")
+    TIME_STEP.check(trace.dt, what, OptionError)
+    _check_values(trace.samples, lambda k: f"{what}, point {k + 1}", OptionError)
     note_line = "# " + " ".join(note.split())  # one line: newlines in the note are folded
     if len(note_line) > MAX_NOTE_CHARS:
         note_line = note_line[: MAX_NOTE_CHARS - 3] + "..."
@@ -200,7 +200,7 @@ def write_command(
     OutputExistsError
         If ``path`` exists and ``overwrite`` is false.
     """
-    return write_text(path, format_command(trace, note), overwrite)
+    return write_text(path, format_command(trace, note, f"command file {path}"), overwrite)
 
 
 # -- generation ------------------------------------------------------------------------------

@@ -11,7 +11,8 @@ Layout (HDF5, h5py)::
     /steps/<step...>/              a step group (attr eft_step=True, current="v002")
     /steps/<step...>/v001/         one version: attrs step, version, status, note,
                                    created_utc (ISO 8601, UTC), command_line, tool_version,
-                                   workdir, content_sha256 (of everything in the group)
+                                   workdir, sequence (1, 2, ... across all steps: the order
+                                   of recording), content_sha256 (of everything in the group)
         result/<key>               one dataset per result value, attr ``units``
                                    (values that are not scalars or numeric arrays are stored
                                    as JSON text with attr ``encoding="json"``)
@@ -26,7 +27,7 @@ Names.  Step names are parts of letters, digits, ``_``, ``-`` and ``.`` separate
 ``/`` (no part of dots only, none like ``v001``); table names are one such part.  A
 result key or column name that HDF5 would read as a path (``a/b``, ``.``) or that holds
 ``%`` or NUL is stored under an escaped name (``a%2Fb``) with the key itself in the
-dataset's ``key`` attribute, so every key reads back as it was given.
+dataset's ``key_json`` attribute (JSON text), so every key reads back as it was given.
 
 Values.  Numbers are stored as what they are (64-bit integers, doubles, booleans) or
 refused: an integer beyond 64 bits, NaN or infinity in a result value is an error naming
@@ -291,8 +292,8 @@ def _h5_name(key: str, what: str) -> str:
 
 
 def _key_of(name: str, obj: Any) -> str:
-    key = obj.attrs.get("key")
-    return name if key is None else str(key)
+    key = obj.attrs.get("key_json")
+    return name if key is None else str(json.loads(key))
 
 
 def _encodable(text: str) -> bool:
@@ -403,7 +404,7 @@ def _write_value(group: Any, key: str, value: Any, unit: str | None) -> None:
         ds = group.create_dataset(name, data=_as_json(value, key), dtype=h5py.string_dtype())
         ds.attrs["encoding"] = "json"
     if name != key:
-        ds.attrs["key"] = _safe_text(key)
+        ds.attrs["key_json"] = json.dumps(key)  # ASCII: any key, NUL included, reads back
     if unit:
         ds.attrs["units"] = _safe_text(unit)
 
@@ -499,8 +500,10 @@ def _integrity(data: bytes) -> tuple[str, str]:
         if fields.get("sha256") != hashlib.sha256(data[USERBLOCK:]).hexdigest():
             return "damaged", "its bytes no longer match the checksum written with them"
         return "sealed", ""
-    if data.startswith(_HDF5_SIGNATURE) or data[USERBLOCK:].startswith(_HDF5_SIGNATURE):
-        return "legacy", ""
+    if data.startswith(_HDF5_SIGNATURE):
+        return "legacy", ""  # the first format: no checksum block
+    if data[USERBLOCK:].startswith(_HDF5_SIGNATURE):
+        return "damaged", "its checksum block is damaged"
     return "foreign", ""
 
 
@@ -701,6 +704,10 @@ def _write_version(
     vg.attrs.update({k: _safe_text(v) if isinstance(v, str) else v for k, v in attrs.items()})
     vg.attrs["step"] = step
     vg.attrs["version"] = number
+    if "sequence" not in attrs:
+        # The order of recording across steps (created_utc has only seconds).
+        vg.attrs["sequence"] = int(f.attrs.get("sequence", 0)) + 1
+    f.attrs["sequence"] = max(int(f.attrs.get("sequence", 0)), int(vg.attrs["sequence"]))
     rg = vg.create_group("result", track_order=True)
     for key, value in result.items():
         _write_value(rg, str(key), value, units.get(str(key)))
@@ -716,7 +723,7 @@ def _write_version(
             else:
                 ds = g.create_dataset(cname, data=arr)
             if cname != col:
-                ds.attrs["key"] = _safe_text(col)
+                ds.attrs["key_json"] = json.dumps(col)
             unit = units.get(f"{name}.{col}", units.get(col))
             if unit:
                 ds.attrs["units"] = _safe_text(unit)

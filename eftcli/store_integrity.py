@@ -50,6 +50,8 @@ class VersionCheck:
         ``"ok"``, ``"no checksum"``, ``"altered"`` or ``"unreadable"``.
     detail : str
         Why it is unreadable (empty otherwise).
+    sequence : int
+        Order of recording across all steps (0 when unknown: first format, unreadable).
     """
 
     step: str
@@ -57,6 +59,7 @@ class VersionCheck:
     created_utc: str
     state: str
     detail: str = ""
+    sequence: int = 0
 
     @property
     def good(self) -> bool:
@@ -121,7 +124,7 @@ class CampaignCheck:
     def last_good(self) -> VersionCheck | None:
         """The most recently recorded good version (``None`` when there is none)."""
         good = self.good
-        return max(good, key=lambda v: (v.created_utc, v.step, v.version)) if good else None
+        return max(good, key=_recorded) if good else None
 
     def to_dict(self) -> dict[str, Any]:
         last = self.last_good
@@ -134,6 +137,11 @@ class CampaignCheck:
             "last_good_version": None if last is None else last.name,
             "versions": [v.to_dict() for v in self.versions],
         }
+
+
+def _recorded(v: VersionCheck) -> tuple[str, int, str, int]:
+    """Sort key: the order of recording (time to the second, then the sequence number)."""
+    return (v.created_utc, v.sequence, v.step, v.version)
 
 
 # -- the scan (runs in the child process) ------------------------------------------------
@@ -185,10 +193,13 @@ def _walk(emit: Any, group: Any, skip: frozenset[str], full: bool, is_step: bool
                     else:
                         same = _digest_group(obj[vname]) == str(recorded)
                         state = "ok" if same else "altered"
-                    emit(("version", step, vname, v.created_utc, state, "", v if full else None))
+                    seq = int(obj[vname].attrs.get("sequence", 0))
+                    emit(
+                        ("version", step, vname, v.created_utc, state, "", seq, v if full else None)
+                    )
                 except Exception as exc:
                     why = f"{type(exc).__name__}: {str(exc).strip()[:100]}"
-                    emit(("version", step, vname, "", "unreadable", why, None))
+                    emit(("version", step, vname, "", "unreadable", why, 0, None))
         _walk(emit, obj, skip, full, is_step=step_here)
 
 
@@ -244,9 +255,9 @@ def scan(
             elif kind == "step":
                 found.currents[item[1]] = item[2]
             elif kind == "version":
-                _, step, vname, created, state, detail, version = item
+                _, step, vname, created, state, detail, seq, version = item
                 found.versions[(step, vname)] = VersionCheck(
-                    step, int(vname[1:]), created, state, detail
+                    step, int(vname[1:]), created, state, detail, seq
                 )
                 if version is not None:
                     found.data[(step, vname)] = version
@@ -275,7 +286,7 @@ def _summary(path: Path, found: _Scan) -> str:
     good = [v for v in checks if v.good]
     if not good:
         return "no version is readable"
-    last = max(good, key=lambda v: (v.created_utc, v.step, v.version))
+    last = max(good, key=_recorded)
     return f"last good version {last.name} ({len(good)} of {len(checks)} versions readable)"
 
 
@@ -410,7 +421,7 @@ def repair_campaign(
             f.attrs["tool_version"] = found.root.get("tool_version", "")
             f.attrs["repaired_from"] = str(p)
             f.attrs["repaired_utc"] = utc_now()
-            for c in good:
+            for c in sorted(good, key=_recorded):  # in the order they were recorded
                 v = found.data[(c.step, f"v{c.version:03d}")]
                 attrs = {
                     "status": v.status,
@@ -419,6 +430,7 @@ def repair_campaign(
                     "command_line": v.command_line,
                     "tool_version": v.tool_version,
                     "workdir": v.workdir,
+                    **({"sequence": c.sequence} if c.sequence else {}),
                 }
                 _write_version(
                     f,

@@ -102,3 +102,41 @@ def test_usage_errors_are_one_line_with_exit_2(tmp_path):
         [sys.executable, "-m", "eftcli.cli.main", "--version"], capture_output=True, text=True
     )
     assert ok.returncode == 0 and "eft" in ok.stdout
+
+
+def test_an_unforeseen_exception_is_an_internal_error_exit_3(monkeypatch, tmp_path):
+    """A bug is not bad input (2) and never 'limit exceeded' (1): one line, exit 3."""
+    import eftcli.config
+
+    def boom(path):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(eftcli.config, "load_system", boom)
+    res = runner.invoke(app, ["config", "check", str(tmp_path / "s.toml")])
+    assert res.exit_code == 3
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "internal error: ZeroDivisionError: float division"
+    )
+
+
+def test_error_lines_are_cut_and_numpy_warnings_silenced(monkeypatch, tmp_path):
+    import warnings
+
+    import numpy as np
+
+    import eftcli.config
+    from eftcli.errors import ConfigError
+
+    def noisy(path):
+        np.float64(1e308) * 10.0  # "overflow encountered in scalar multiply"
+        np.log(np.zeros(1))  # "divide by zero encountered in log"
+        raise ConfigError("x" * 5000 + "\nsecond line")
+
+    monkeypatch.setattr(eftcli.config, "load_system", noisy)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        res = runner.invoke(app, ["config", "check", str(tmp_path / "s.toml")])
+    assert res.exit_code == 2 and not [w for w in seen if issubclass(w.category, RuntimeWarning)]
+    (line,) = res.stderr.splitlines()
+    assert line.startswith("error: xxx") and line.endswith("...") and len(line) < 1100

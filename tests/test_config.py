@@ -133,3 +133,87 @@ def test_consistency_of_valve_gain():
     assert consistency(ok) == []
     off = from_dict({"servovalve": {"gain": 0.5, "lvdt_gain": 90.91, "max_stroke": 0.11}})
     assert "imply" in consistency(off)[0]
+
+
+# -- the validation boundary -------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "replace,match",
+    [
+        (
+            "weight = " + "9" * 400,
+            r"\[structure\] weight = '9999.*\(400 characters\) is beyond the plausible 100000 kip",
+        ),
+        (
+            "weight = 5e-324",
+            r"\[structure\] weight = 4.94066e-324 is below the plausible 0.001 kip \(range 0.001 to 100000",
+        ),
+        ("weight = " + "9" * 4400, r"invalid TOML: Exceeds the limit \(4300 digits\)"),
+        ("weight = -" + "9" * 400, r"\[structure\] weight must be positive"),
+        ("weight = nan", r"weight must be finite"),
+    ],
+)
+def test_numbers_beyond_their_physical_range_name_the_key_and_range(
+    tmp_path, replace, match, sdof_system
+):
+    p = tmp_path / "s.toml"
+    p.write_text(sdof_system.read_text().replace("weight = 15.5", replace))
+    with pytest.raises(ConfigError, match=match):
+        load_system(p)
+
+
+def test_a_p_gain_of_zero_is_refused_not_called_ready(sdof_system, tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(sdof_system.read_text().replace("p_gain = 0.8059", "p_gain = 0"))
+    with pytest.raises(ConfigError, match=r"\[controller\] p_gain must be positive"):
+        load_system(p)
+
+
+def test_a_derived_value_is_held_to_its_range(sdof_system, tmp_path):
+    """rated_pressure = 5e-324 made flow_gain = inf; both ends are refused now."""
+    p = tmp_path / "s.toml"
+    p.write_text(sdof_system.read_text().replace("rated_pressure = 1.0", "rated_pressure = 5e-324"))
+    with pytest.raises(
+        ConfigError, match=r"rated_pressure = 4.94066e-324 is below the plausible 0.05 ksi"
+    ):
+        load_system(p)
+    cfg = from_dict(
+        {
+            "servovalve": {"initial_flow_gain": 9e5, "rated_pressure": 0.05},
+            "hydraulics": {"supply_pressure": 20.0},
+        }
+    )
+    with pytest.raises(
+        ConfigError, match=r"flow_gain \(derived: .*\) = 1.8e\+07 is beyond the plausible 1e\+06"
+    ):
+        cfg.require("servovalve.flow_gain")
+
+
+def test_nesting_thousands_deep_is_an_error_not_a_crash(tmp_path):
+    for text in ("a = " + "[" * 5000 + "]" * 5000, "a = " + "{b=" * 3000 + "1" + "}" * 3000):
+        p = tmp_path / "n.toml"
+        p.write_text(text + "\n")
+        with pytest.raises(ConfigError, match="nested too deeply"):
+            load_system(p)
+
+
+@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+def test_bom_and_any_line_end_read_the_same(sdof_system, tmp_path, variant):
+    text = sdof_system.read_text()
+    data = {
+        "bom": b"\xef\xbb\xbf" + text.encode(),
+        "crlf": text.replace("\n", "\r\n").encode(),
+        "cr": text.replace("\n", "\r").encode(),
+    }[variant]
+    p = tmp_path / "s.toml"
+    p.write_bytes(data)
+    assert load_system(p).values == load_system(sdof_system).values
+
+
+def test_every_unit_of_the_schema_has_a_range():
+    from eftcli.config import UNIT_RANGES
+
+    for table, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            low, high = spec.bounds()
+            assert spec.unit in UNIT_RANGES, (table, key, spec.unit)
+            assert 0 < low < high, (table, key)

@@ -263,3 +263,73 @@ def test_mass_warnings_compare_the_note_with_the_system_mass(tmp_path):
     sweep = make_sweep(0.5, 10.0, 1.0)
     path = write_command(tmp_path / "s.txt", sweep.trace, sweep.note())
     assert mass_warnings(read_command(path), 0.04) == []  # a sweep has no mass to compare
+
+
+# -- the validation boundary of the reader, and the writer's last line of defence ---------------
+_HEAD = "# n\n{n}\n{dt}\n\n\n\n\n\n\n\n"
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        (
+            _HEAD.format(n="100000000000000000000", dt=0.01) + "0\n1\n0\n",
+            r"line 2: N = 1\d+ points; .*at most 2e7",
+        ),
+        (
+            _HEAD.format(n="1e3", dt=0.01) + "0\n1\n0\n",
+            r"line 2: number of points must be an integer, got '1e3'",
+        ),
+        (
+            _HEAD.format(n=3, dt=1e308) + "0\n1\n0\n",
+            r"line 3: time step 1e\+308 is outside time step from 1e-05 to 1 s",
+        ),
+        (
+            _HEAD.format(n=3, dt=0.01) + "0\n1e308\n0\n",
+            r"line 12: force 1e\+308 kip is beyond the physical range \+-100000 kip",
+        ),
+        (
+            _HEAD.format(n=3, dt=0.01) + "0\n" + "x" * 200_000 + "\n0\n",
+            r"line 12: not a number: 'x{80}'\.\.\. \(200000 characters\)$",
+        ),
+        (
+            "#" + "n" * 5000 + "\n3\n0.01\n\n\n\n\n\n\n\n0\n1\n0\n",
+            r"line 1: the note has 5001 characters",
+        ),
+    ],
+)
+def test_reader_refuses_out_of_range_numbers(tmp_path, text, match):
+    p = tmp_path / "c.txt"
+    p.write_text(text)
+    with pytest.raises(FormatError, match=match):
+        read_command(p)
+
+
+@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+def test_reader_takes_a_bom_and_any_line_end(tmp_path, variant):
+    text = _HEAD.format(n=3, dt=0.01) + "0\n1.5\n0\n"
+    data = {
+        "bom": b"\xef\xbb\xbf" + text.encode(),
+        "crlf": text.replace("\n", "\r\n").encode(),
+        "cr": text.replace("\n", "\r").encode(),
+    }[variant]
+    p = tmp_path / "c.txt"
+    p.write_bytes(data)
+    tr = read_command(p)
+    assert tr.samples.tolist() == [0.0, 1.5, 0.0] and tr.dt == 0.01
+
+
+def test_writer_refuses_non_finite_and_out_of_range_forces(tmp_path):
+    from eftcli.errors import NonFiniteValueError
+
+    out = tmp_path / "c.txt"
+    with pytest.raises(
+        NonFiniteValueError,
+        match=r"command file .*c.txt: refusing to write a non-finite value \(nan",
+    ):
+        write_command(out, Trace([0.0, np.nan, 0.0], 0.01, "kip"), "n")
+    with pytest.raises(OptionError, match=r"force -1.9e\+70 kip is beyond"):
+        write_command(out, Trace([0.0, -1.9e70, 0.0], 0.01, "kip"), "n")
+    with pytest.raises(OptionError, match="time step"):
+        write_command(out, Trace([0.0, 1.0, 0.0], 5.0, "kip"), "n")
+    assert not out.exists()

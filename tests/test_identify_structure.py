@@ -302,3 +302,20 @@ def test_spring_model_from_options_and_system_file():
         spring_model(stiffness=3.9, stiffness_2=2, precompression=1.0, yield_displacement=1.0)
     with pytest.raises(OptionError, match="--precompression -1.0: must be positive"):
         spring_model(stiffness=3.9, stiffness_2=2, precompression=-1.0)
+
+
+def test_a_free_vibration_of_fewer_than_three_cycles_is_refused(free_run):
+    """The 0.6 s run that 'succeeded' with a friction of 3e-21 kip: too short to tell
+    viscous damping from friction (MIN_FREE_VIBRATION_CYCLES)."""
+    from eftcli.errors import FormatError
+
+    x, v, dt = free_run
+    period = 2 * math.pi * math.sqrt(M / K)
+    for seconds, ok in ((0.6, False), (2.5 * period, False), (3.5 * period, True)):
+        n = int(seconds / dt) + 1
+        run = Run({"displacement": x[:n], "velocity": v[:n]}, dt, {"displacement": "in"})
+        if ok:
+            assert identify_damping(run, mass=M, spring=K).fit_duration >= 3 * period
+        else:
+            with pytest.raises(FormatError, match=r"cycles .*needs at least 3 cycles"):
+                identify_damping(run, mass=M, spring=K)

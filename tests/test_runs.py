@@ -245,3 +245,107 @@ def test_declared_units_must_match_the_analysis_unless_scaled(tmp_path):
     static = _write_csv(tmp_path / "static.csv", ["displacement", "force [kN]"], [(1, 2)] * 4)
     with pytest.raises(FormatError, match=r"column 'force' is recorded in 'kN'"):
         read_table(static, units={"displacement": "in", "force": "kip"})
+
+
+# -- the validation boundary -------------------------------------------------------------------
+@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+def test_bom_and_any_line_end(tmp_path, variant):
+    p = _uniform(tmp_path / "run.csv")
+    text = p.read_bytes()
+    p.write_bytes(
+        {
+            "bom": b"\xef\xbb\xbf" + text,
+            "crlf": text.replace(b"\n", b"\r\n"),
+            "cr": text.replace(b"\n", b"\r"),
+        }[variant]
+    )
+    run = read_run(p)
+    assert set(run.channels) == {"displacement", "spool"} and run.npts == 40
+
+
+def test_a_field_longer_than_the_csv_limit_is_a_number_out_of_range(tmp_path):
+    p = _uniform(tmp_path / "run.csv")
+    lines = p.read_text().splitlines()
+    lines[3] = "1" * 131073 + ",0,0"
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match=r"line 4, column 'time': infinite value"):
+        read_run(p)
+    lines[3] = '"' + "1" * 131073 + '",0,0'
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match=r"line 4: not a CSV row \(field larger than field limit"):
+        read_run(p)
+
+
+def test_values_beyond_the_physical_range_of_their_unit(tmp_path):
+    rows = [(f"{0.01 * k:.2f}", "1e308" if k == 5 else "0.5", "0.1") for k in range(40)]
+    p = _write_csv(tmp_path / "r.csv", ["time", "displacement", "spool"], rows)
+    with pytest.raises(
+        FormatError,
+        match=r"line 7, column 'displacement': 1e\+308 in is beyond the physical range \+-1000 in",
+    ):
+        read_run(p)
+    static = _write_csv(tmp_path / "s.csv", ["displacement", "force"], [(1, 2), (2, 1e308), (3, 4)])
+    with pytest.raises(FormatError, match=r"line 3, column 'force': 1e\+308 kip is beyond"):
+        read_table(static)
+    slow = _write_csv(
+        tmp_path / "t.csv", ["time", "displacement"], [(10.0 * k, 0.1) for k in range(20)]
+    )
+    with pytest.raises(FormatError, match=r"time step 10 is outside time step from 1e-05 to 1 s"):
+        read_run(slow)
+
+
+@pytest.mark.parametrize(
+    "build,match",
+    [
+        (
+            lambda f, n: f.create_dataset("displacement", data=np.array(["a"] * n, dtype="S3")),
+            r"dataset 'displacement' holds \|S3 values, not numbers",
+        ),
+        (
+            lambda f, n: f.create_dataset(
+                "displacement", data=np.zeros(n, dtype=[("a", "f8"), ("b", "i4")])
+            ),
+            r"holds .* values, not numbers",
+        ),
+        (
+            lambda f, n: f.create_dataset(
+                "displacement", (n,), dtype=__import__("h5py").vlen_dtype(np.float64)
+            ),
+            r"holds object values, not numbers",
+        ),
+        (
+            lambda f, n: f.create_dataset("displacement", data=np.zeros(n, dtype=complex)),
+            r"holds complex128 values",
+        ),
+        (
+            lambda f, n: f.attrs.update({"rate": 0}),
+            r"root attribute 'rate' \(Hz\) must be a positive number",
+        ),
+        (lambda f, n: f.attrs.update({"dt": 1e308}), r"time step 1e\+308 is outside"),
+    ],
+)
+def test_hdf5_runs_with_datasets_that_are_not_channels(tmp_path, build, match):
+    h5py = pytest.importorskip("h5py")
+    n = 50
+    p = tmp_path / "r.h5"
+    with h5py.File(p, "w") as f:
+        if "rate" not in match and "time step" not in match:
+            f.create_dataset("time", data=np.arange(n) * 0.01)
+        f.create_dataset("velocity", data=np.zeros(n))
+        build(f, n)
+    with pytest.raises(FormatError, match=match):
+        read_run(p)
+
+
+def test_a_damaged_hdf5_run_is_an_error_naming_the_file(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    p = tmp_path / "r.h5"
+    with h5py.File(p, "w") as f:
+        f.attrs["rate"] = 100.0
+        for name in ("displacement", "velocity"):
+            f.create_dataset(name, data=np.zeros(200))
+    raw = bytearray(p.read_bytes())
+    raw[600:700] = b"\xff" * 100
+    p.write_bytes(bytes(raw))
+    with pytest.raises(FormatError, match=r"r.h5: (unreadable|not a readable HDF5 file)"):
+        read_run(p)

@@ -44,7 +44,8 @@ import numpy as np
 
 from ..constants import G
 from ..data import Run
-from ..errors import ConvergenceError, OptionError
+from ..errors import ConvergenceError, FormatError, OptionError
+from ..limits import MIN_FREE_VIBRATION_CYCLES
 
 # -- stiffness ---------------------------------------------------------------------------
 
@@ -509,6 +510,10 @@ def identify_damping(
     ------
     OptionError
         For a bad option or a missing channel.
+    FormatError
+        For a free vibration (no ``force``) of fewer than
+        :data:`~eftcli.limits.MIN_FREE_VIBRATION_CYCLES` cycles of motion (of the period
+        of ``k`` and ``mass``): too short to tell viscous damping from friction.
     ConvergenceError
         When the least-squares fit fails.
     """
@@ -551,6 +556,15 @@ def identify_damping(
     period = 2.0 * math.pi / math.sqrt(k / mass)
     n = motion_end(y, dt, period) if force is None else n_all
     n = max(n, min(n_all, 20))
+    cycles = (n - 1) * dt / period
+    if force is None and cycles < MIN_FREE_VIBRATION_CYCLES.value:
+        # Two peaks fit a viscous (exponential) and a Coulomb (linear) decay equally well:
+        # a shorter record gives a meaningless split between damping and friction.
+        raise FormatError(
+            f"{src}: the free vibration moves for {(n - 1) * dt:.3g} s, {cycles:.2g} cycles of "
+            f"the {1 / period:.3g} Hz mode of k and m; {MIN_FREE_VIBRATION_CYCLES.rule}: "
+            "record longer (or check --stiffness and the mass)"
+        )
     y = y[:n]
     p = p[:n]
     crit = 2.0 * math.sqrt(k * mass)

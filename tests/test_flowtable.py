@@ -1,0 +1,56 @@
+"""The flow-table reader (eftcli.flowtable): line ends, BOM, real line numbers, ranges."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eftcli.errors import FormatError, NonFiniteValueError
+from eftcli.flowtable import FlowCurve, check_curve_columns, read_flow_table
+
+TABLE = Path(__file__).resolve().parents[1] / "sample_data" / "sdof-cart" / "table_4_2_flow.csv"
+
+
+@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+def test_bom_and_any_line_end_give_table_4_2(tmp_path, variant):
+    text = TABLE.read_bytes()
+    p = tmp_path / "f.csv"
+    p.write_bytes(
+        {
+            "bom": b"\xef\xbb\xbf" + text,
+            "crlf": text.replace(b"\n", b"\r\n"),
+            "cr": text.replace(b"\n", b"\r"),
+        }[variant]
+    )
+    curve = read_flow_table(p)
+    np.testing.assert_array_equal(curve.flow, FlowCurve.thesis_table_4_2().flow)
+
+
+def test_messages_give_the_file_line_and_cut_what_they_quote(tmp_path):
+    lines = TABLE.read_text().splitlines()
+    first_data = next(i for i, ln in enumerate(lines) if ln[:1] in "-0123456789")
+    bad = list(lines)
+    bad[first_data + 2] = "x" * 5000 + ",1"
+    p = tmp_path / "f.csv"
+    p.write_text("\n".join(bad) + "\n")
+    with pytest.raises(
+        FormatError,
+        match=rf"line {first_data + 3}: spool and flow must be numbers, got 'x{{80}}'\.\.\. \(5002 characters\)$",
+    ):
+        read_flow_table(p)
+    bad = list(lines)
+    bad[first_data + 2] = bad[first_data + 2].replace(bad[first_data + 2].split(",")[1], "1e9")
+    p.write_text("\n".join(bad) + "\n")
+    with pytest.raises(FormatError, match=r"flow 1e\+09 in\^3/s is beyond the physical range"):
+        read_flow_table(p)
+    p.write_text("spool,flow\n" + "".join(f"{s},{s}\n" for s in np.linspace(-1, 1, 2000)))
+    with pytest.raises(FormatError, match="more than 1001 points"):
+        read_flow_table(p)
+
+
+def test_the_writer_check_refuses_non_finite_columns():
+    check_curve_columns(np.array([-1.0, 0.0, 1.0]), np.array([-5.0, 0.0, 5.0]), "t")
+    with pytest.raises(NonFiniteValueError, match="flow column"):
+        check_curve_columns(np.array([-1.0, 0.0, 1.0]), np.array([-5.0, np.nan, 5.0]), "t")
