@@ -63,7 +63,8 @@ class KeySpec:
 #: valve at 2.65 ksi), so a value outside is a unit mistake, a typo or a damaged file.  The
 #: smallest non-zero value applies to keys that must be positive (a weight above a pound, a
 #: pressure above 50 psi); zero stays allowed where the key allows it (no friction, no
-#: leakage).  Beyond these ranges the derived quantities would overflow or vanish.
+#: leakage), and a key that may be zero may also be as small as it likes.  Beyond these
+#: ranges the derived quantities would overflow or vanish.
 UNIT_RANGES: dict[str, tuple[float, float]] = {
     "kip*s^2/in": (1e-3 / G, 1e5 / G),  # the weight range below, over g
     "kip": (1e-3, 1e5),  # 1 lb to 100,000 kip
@@ -244,10 +245,10 @@ def check_range(
             f"(range {low:g} to {high:g}); the system file takes {spec.unit} "
             "(a value in psi, ms or percent?)"
         )
-    if 0 < v < low:
+    if 0 < v < low and not spec.allow_zero:
         raise ConfigError(
             f"{where}: [{table}] {key}{how} = {text} is below the plausible {low:g} {spec.unit} "
-            f"(range {low:g} to {high:g}{'' if not spec.allow_zero else ', or 0'})"
+            f"(range {low:g} to {high:g})"
         )
     return v
 

@@ -457,16 +457,26 @@ def _toml_specials() -> list[bytes]:
 
 
 def _read_system(path: Path, workdir: Path) -> Any:
-    """The system file and everything derived from it that later steps use."""
+    """The system file, everything derived from it, and the design steps it says are ready
+    (a system file that `eft config check` calls ready must not crash them later; the P-gain
+    search of `design gain`, about a second, is left to tests/test_cli_damaged.py)."""
     from eftcli.config import STEP_REQUIREMENTS, load_system, readiness
+    from eftcli.design.compensation import design_compensation
+    from eftcli.design.flowtest import flow_test_plan
 
     cfg = load_system(path)
     values = [v for _, v, _, _ in cfg.summary()]
-    for step, missing in readiness(cfg).items():
-        if not missing:
-            values += [cfg.require(k) for k in STEP_REQUIREMENTS[step]]
+    ready = {step for step, missing in readiness(cfg).items() if not missing}
+    for step in ready:
+        values += [cfg.require(k) for k in STEP_REQUIREMENTS[step]]
     if cfg.has("structure.stiffness") and cfg.has("structure.mass"):
         values.append(cfg.natural_frequency_hz())
+    if "design compensation" in ready:
+        d = design_compensation(cfg)
+        values += [d.compensation_gain, d.lead_time, *d.lead_coefficients]
+    if "design flow-test" in ready:
+        plan = flow_test_plan(cfg)
+        values += [plan.frequency_initial, plan.frequency_secant]
     return values
 
 
