@@ -24,13 +24,22 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from typing import Any
 
 from .constants import G
 from .errors import ConfigError, MissingKeyError, quoted
-from .fileio import check_input, sha256_file
+from .fileio import check_input, read_toml, sha256_file
+from .limits import (
+    DAMPING_UNCERTAINTY,
+    DELAY_UNCERTAINTY,
+    DISPLACEMENT_DEVIATION,
+    FLOW_CURVE_UNCERTAINTY,
+    LEAKAGE_SPREAD,
+    SUPPLY_PRESSURE_UNCERTAINTY,
+    TRACKING_RATIO,
+)
+from .results import Result, quantity
 
 
 @dataclass(frozen=True)
@@ -197,6 +206,94 @@ SCHEMA: dict[str, dict[str, KeySpec]] = {
         ),
         "sample_period": KeySpec(
             "s", "DSP sample period T", "Eq. 6.4", default=0.0005, allow_zero=False, maximum=0.01
+        ),
+        "command_factor": KeySpec(
+            "-",
+            "factor on the command the DSP passes on (dac_1 = spool*Kfix + cmd*factor)",
+            "Appendix 6 (1.02), Section 7.1.1",
+            default=1.0,
+            allow_zero=False,
+            maximum=1.5,
+        ),
+    },
+    # The lab's own interlocks (the limits at which the controller trips the hydraulics).
+    "limits": {
+        "displacement_interlock": KeySpec(
+            "in",
+            "actuator displacement interlock (default half the stroke)",
+            "eftcli (Appendix 3: match test and equipment capacity)",
+            allow_zero=False,
+        ),
+        "force_interlock": KeySpec(
+            "kip",
+            "actuator force interlock (default the actuator capacity)",
+            "eftcli (Appendix 3: load capacity)",
+            allow_zero=False,
+        ),
+    },
+    # Uncertainties the robust rehearsal (eft check --robust) runs the corners of.
+    "uncertainty": {
+        "flow_curve": KeySpec(
+            "-",
+            "relative error of the flow curve",
+            FLOW_CURVE_UNCERTAINTY.source,
+            default=FLOW_CURVE_UNCERTAINTY.value,
+            maximum=0.5,
+        ),
+        "delay": KeySpec(
+            "s",
+            "error of the compensated servovalve delay",
+            DELAY_UNCERTAINTY.source,
+            default=DELAY_UNCERTAINTY.value,
+            maximum=0.01,
+        ),
+        "supply_pressure": KeySpec(
+            "-",
+            "relative swing of the supply pressure (flow with its square root)",
+            SUPPLY_PRESSURE_UNCERTAINTY.source,
+            default=SUPPLY_PRESSURE_UNCERTAINTY.value,
+            maximum=0.5,
+        ),
+        "damping": KeySpec(
+            "-",
+            "relative error of the structural damping",
+            DAMPING_UNCERTAINTY.source,
+            default=DAMPING_UNCERTAINTY.value,
+            maximum=0.9,
+        ),
+        "leakage_min": KeySpec(
+            "in^3/s/ksi",
+            "smallest proportional leakage (default 4/5.5 of C_l, Eq. 4.8)",
+            LEAKAGE_SPREAD.source,
+        ),
+        "leakage_max": KeySpec(
+            "in^3/s/ksi",
+            "largest proportional leakage (default 8/5.5 of C_l, Eq. 4.8)",
+            LEAKAGE_SPREAD.source,
+        ),
+    },
+    # limits of the verdict of an evaluated test (eft evaluate); defaults: eftcli.limits
+    "evaluation": {
+        "ratio_fn_min": KeySpec(
+            "-",
+            "force/command Fourier ratio near f_n, lowest accepted",
+            TRACKING_RATIO.source,
+            default=TRACKING_RATIO.low,
+            maximum=1.0,
+        ),
+        "ratio_fn_max": KeySpec(
+            "-",
+            "force/command Fourier ratio near f_n, highest accepted",
+            TRACKING_RATIO.source,
+            default=TRACKING_RATIO.high,
+            maximum=10.0,
+        ),
+        "displacement_tolerance": KeySpec(
+            "-",
+            "peak displacement deviation from the expected, fraction",
+            DISPLACEMENT_DEVIATION.source,
+            default=DISPLACEMENT_DEVIATION.value,
+            maximum=1.0,
         ),
     },
 }
@@ -377,6 +474,73 @@ class SystemConfig:
         except MissingKeyError:
             return False
 
+    def record(self) -> SystemRecord:
+        """The file's values as the campaign records them (step ``system``)."""
+        rows = self.summary()
+        fn = (
+            self.natural_frequency_hz()
+            if self.has("structure.stiffness") and self.has("structure.mass")
+            else None
+        )
+        return SystemRecord(
+            values={key: value for key, value, _, _ in rows},
+            derived=tuple(key for key, _, _, how in rows if how != "given"),
+            spring=self.spring,
+            natural_frequency_hz=fn,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class SystemRecord(Result):
+    """The system file as the campaign records it: every given, defaulted and derived value.
+
+    Recorded under its dotted key (``"structure.mass"``) with the unit of :data:`SCHEMA`,
+    then ``spring``, ``natural_frequency_hz`` and ``derived_keys`` (the keys not written in
+    the file).
+
+    Attributes
+    ----------
+    values : dict
+        ``{"table.key": value}`` in the units of :data:`SCHEMA`.
+    derived : tuple of str
+        The keys of ``values`` that are derived or defaulted, not given.
+    """
+
+    values: dict[str, float] = quantity("", "", "every value by dotted key (units of SCHEMA)")
+    derived: tuple[str, ...] = quantity("", "", "keys derived or defaulted, not given")
+    spring: str = quantity("", "Section 4.4, Chapter 8", "spring model of the structure")
+    natural_frequency_hz: float | None = quantity(
+        "Hz", "Eq. 3.38", "undamped natural frequency sqrt(k/m) / (2 pi)"
+    )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The values by dotted key, then the spring model, f_n and the derived keys."""
+        return {
+            **self.values,
+            "spring": self.spring,
+            "natural_frequency_hz": self.natural_frequency_hz,
+            "derived_keys": [*self.derived, "spring", "natural_frequency_hz"],
+        }
+
+    def record_units(self) -> dict[str, str]:
+        units = {}
+        for dotted in self.values:
+            table, key = dotted.split(".")
+            units[dotted] = SCHEMA[table][key].unit
+        return {**units, "natural_frequency_hz": "Hz"}
+
+    @classmethod
+    def from_dict(cls, data: Any, tables: Any = None) -> SystemRecord:
+        values = {k: float(v) for k, v in data.items() if "." in k and isinstance(v, int | float)}
+        derived = tuple(k for k in data.get("derived_keys", ()) if k in values)
+        fn = data.get("natural_frequency_hz")
+        return cls(
+            values=values,
+            derived=derived,
+            spring=str(data.get("spring", "")),
+            natural_frequency_hz=None if fn is None else float(fn),
+        )
+
 
 # -- derived quantities ------------------------------------------------------------------
 def _mass(cfg: SystemConfig, purpose: str) -> float | None:
@@ -440,6 +604,27 @@ def _delay(cfg: SystemConfig, purpose: str) -> float | None:
     return av / (k3 * kvp)  # T_d = 2 zeta/omega_n = A_v/(K_3 K_vp), Eq. 4.6
 
 
+def _displacement_interlock(cfg: SystemConfig, purpose: str) -> float | None:
+    stroke = cfg.given("actuator.stroke")
+    return None if stroke is None else stroke / 2.0  # piston centred: +-stroke/2 of travel
+
+
+def _force_interlock(cfg: SystemConfig, purpose: str) -> float | None:
+    cap = cfg.given("actuator.capacity")
+    if cap is not None:
+        return cap
+    a, ps = cfg.given("actuator.area"), cfg.given("hydraulics.supply_pressure")
+    return None if a is None or ps is None else a * ps  # P_s A (Appendix 3)
+
+
+def _leakage_bound(factor: float):
+    def derive(cfg: SystemConfig, purpose: str) -> float | None:
+        cl = cfg.given("actuator.leakage")
+        return None if cl is None else factor * cl
+
+    return derive
+
+
 _DERIVED = {
     "structure.mass": _mass,
     "structure.weight": _weight,
@@ -449,6 +634,10 @@ _DERIVED = {
     "servovalve.flow_gain": _flow_gain,
     "servovalve.gain": _valve_gain,
     "servovalve.delay": _delay,
+    "limits.displacement_interlock": _displacement_interlock,
+    "limits.force_interlock": _force_interlock,
+    "uncertainty.leakage_min": _leakage_bound(LEAKAGE_SPREAD.low),
+    "uncertainty.leakage_max": _leakage_bound(LEAKAGE_SPREAD.high),
 }
 
 # What else a missing key can be derived from (for the error message).
@@ -461,7 +650,50 @@ _ALTERNATIVES = {
     "servovalve.flow_gain": "or [servovalve] initial_flow_gain with rated_pressure and [hydraulics] supply_pressure",
     "servovalve.gain": "or [servovalve] lvdt_gain and max_stroke (K_s = 1/(K_3 x_vmax))",
     "servovalve.delay": "or [servovalve] spool_area, lvdt_gain and pilot_flow_gain (Eq. 4.6)",
+    "limits.displacement_interlock": "or [actuator] stroke (half of it)",
+    "limits.force_interlock": "or [actuator] capacity",
+    "uncertainty.leakage_min": "or [actuator] leakage",
+    "uncertainty.leakage_max": "or [actuator] leakage",
 }
+
+
+def structural_mass(
+    cfg: SystemConfig | None = None,
+    *,
+    weight: float | None = None,
+    mass: float | None = None,
+    purpose: str = "this step",
+) -> float:
+    """The structural mass m, kip*s^2/in, from what a command was given.
+
+    A weight W (kip) gives m = W / g (g = 386.1 in/s^2, Eq. 3.38); a mass is taken as it
+    is; otherwise the system file's ``[structure] mass`` (or weight).  A weight or mass
+    given beside the system file takes precedence over it.
+
+    Raises
+    ------
+    OptionError
+        Both a weight and a mass, a non-positive value, or nothing to take the mass from.
+    MissingKeyError
+        The system file has neither mass nor weight.
+    """
+    from .errors import OptionError
+
+    if weight is not None and mass is not None:
+        raise OptionError("give --weight (kip) or --mass (kip*s^2/in), not both")
+    for option, value, unit in (("--weight", weight, "kip"), ("--mass", mass, "kip*s^2/in")):
+        if value is not None and not (value > 0 and math.isfinite(value)):
+            raise OptionError(f"{option} must be positive ({unit}), got {value:g}")
+    if weight is not None:
+        return weight / G  # m = W/g
+    if mass is not None:
+        return float(mass)
+    if cfg is None:
+        raise OptionError(
+            "give the structural weight --weight (kip), the mass --mass (kip*s^2/in) or a "
+            "--config with [structure] mass or weight"
+        )
+    return cfg.require("structure.mass", purpose)
 
 
 def consistency(cfg: SystemConfig) -> list[str]:
@@ -559,24 +791,7 @@ def load_system(path: str | os.PathLike[str]) -> SystemConfig:
         If the TOML is malformed (with line and column) or a value is invalid.
     """
     p = check_input(path)
-    raw = p.read_bytes()
-    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark (Windows editors)
-        raw = raw[3:]
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file") from None
-    # CRLF and CR line ends read as LF (TOML itself takes only LF and CRLF).
-    text = text.replace("\r\n", "\n").replace("\r", "\n")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {str(exc)[:200]}") from None
-    except ValueError as exc:  # e.g. an integer of more than 4300 digits
-        raise ConfigError(f"{p}: invalid TOML: {str(exc)[:120]}") from None
-    except RecursionError:
-        raise ConfigError(f"{p}: invalid TOML: arrays or tables nested too deeply") from None
-    return from_dict(data, str(p), sha256_file(p))
+    return from_dict(read_toml(p), str(p), sha256_file(p))
 
 
 #: Keys each later step needs, for `eft config check` (step -> keys).
@@ -613,6 +828,7 @@ STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
         "controller.force_conversion",
         "compensation.velocity_sensitivity",
     ),
+    # eft check: the capacity check, the stability of the loop as run and the rehearsal
     "check": (
         "structure.mass",
         "structure.stiffness",
@@ -621,10 +837,21 @@ STEP_REQUIREMENTS: dict[str, tuple[str, ...]] = {
         "servovalve.flow_gain",
         "actuator.area",
         "actuator.capacity",
+        "actuator.compressibility",
+        "actuator.leakage",
         "servovalve.rated_flow",
         "servovalve.rated_pressure",
+        "servovalve.gain",
+        "servovalve.delay",
+        "servovalve.pilot_flow_gain",
+        "servovalve.pilot_time_constant",
+        "servovalve.spool_area",
+        "servovalve.lvdt_gain",
+        "servovalve.max_stroke",
         "hydraulics.supply_pressure",
+        "controller.p_gain",
         "controller.force_conversion",
+        "compensation.velocity_sensitivity",
     ),
     "simulate": (
         "structure.mass",
@@ -656,7 +883,9 @@ __all__ = [
     "STEP_REQUIREMENTS",
     "KeySpec",
     "SystemConfig",
+    "SystemRecord",
     "from_dict",
     "load_system",
     "readiness",
+    "structural_mass",
 ]

@@ -83,6 +83,43 @@ def csv_rows(text: str, source: object) -> Iterator[tuple[int, list[str]]]:
             raise FormatError(f"{source}: line {n}: not a CSV row ({exc})") from None
 
 
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a TOML input file (the system file, a pipeline file).
+
+    A UTF-8 byte-order mark is dropped and CRLF and CR line ends read as LF (TOML itself
+    takes only LF and CRLF).
+
+    Raises
+    ------
+    InputFileError
+        If the file is missing or unreadable.
+    ConfigError
+        If it is not UTF-8 or not valid TOML (the message gives the line and column), or
+        holds an integer of more than 4300 digits or arrays nested thousands deep.
+    """
+    import tomllib
+
+    from .errors import ConfigError
+
+    p = check_input(path)
+    raw = p.read_bytes()
+    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark (Windows editors)
+        raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {str(exc)[:200]}") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ConfigError(f"{p}: invalid TOML: {str(exc)[:120]}") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: invalid TOML: arrays or tables nested too deeply") from None
+
+
 def sha256_file(path: str | os.PathLike[str]) -> str:
     """Return the hexadecimal SHA-256 digest of a file's bytes."""
     h = hashlib.sha256()

@@ -1,9 +1,9 @@
 """Import the files other ``eft`` commands write into the campaign file (``eft store add``).
 
-Commands without a ``--store`` option (``eft make-command``, ``eft make-sweep``,
-``eft simulate``, ``eft export ...``, and ``eft check`` in the Makefile, which records one
-step per command file) write JSON, CSV, HDF5 or text files; :func:`import_files` turns
-those into one new version of a step of the campaign file (:mod:`eftcli.store`).
+Commands that do not record themselves (``eft make-command``, ``eft make-sweep``, and in a
+pipeline ``eft export ...`` and ``eft simulate``: see the ``Import`` steps of
+:mod:`eftcli.pipeline.registry`) write JSON, CSV, HDF5 or text files; :func:`import_files`
+turns those into one new version of a step of the campaign file (:mod:`eftcli.store`).
 """
 
 from __future__ import annotations
@@ -170,7 +170,8 @@ def import_files(
     * ``.csv``: a table named after the file stem (``true``/``false`` columns as bool);
     * ``.h5``/``.hdf5``: the top-level 1-D numeric datasets as a table named after the
       stem, with their ``units`` attributes; the root attributes as result values (JSON
-      text decoded; the members of a ``summary`` object become top-level values);
+      text decoded; the members of a ``summary`` object become top-level values; an
+      attribute ``<key>_units`` gives the unit of ``<key>``);
     * ``.toml``: a system file: every given and derived value with its unit
       (:meth:`eftcli.config.SystemConfig.summary`);
     * a command file (Appendix 5 format, ``.txt``): its summary (N, dt, duration, peak,
@@ -224,21 +225,18 @@ def import_files(
                 result.update(summary)
             result.update(attrs)
             all_units.update({f"{_table_name(p)}.{k}": v for k, v in u.items()})
+            # A root attribute <key>_units (e.g. dt_units = "s") is the unit of <key>.
+            all_units.update(
+                {
+                    k[: -len("_units")]: v
+                    for k, v in attrs.items()
+                    if k.endswith("_units") and isinstance(v, str) and k[: -len("_units")] in attrs
+                }
+            )
         elif ext == ".toml":
-            cfg = load_system(p)
-            derived = []
-            for key, value, unit, how in cfg.summary():
-                result[key] = value
-                all_units[key] = unit
-                if how != "given":
-                    derived.append(key)
-            result["spring"] = cfg.spring
-            derived.append("spring")
-            if cfg.has("structure.stiffness") and cfg.has("structure.mass"):
-                result["natural_frequency_hz"] = cfg.natural_frequency_hz()
-                all_units["natural_frequency_hz"] = "Hz"
-                derived.append("natural_frequency_hz")
-            result["derived_keys"] = derived
+            rec = load_system(p).record().to_record()
+            result.update(rec.result)
+            all_units.update(rec.units)
         elif ext in _TEXT_SUFFIXES:
             _import_text(p, result, all_units, tables)
     if values:

@@ -68,13 +68,25 @@ def _temp_files(store: Path) -> list[Path]:
     return sorted(store.parent.glob(temp_prefix(store, TEMP_TAG) + "*.tmp"))
 
 
-def kill_writers(store: Path, kills: int, seed: int = 0, max_delay: float = 0.4) -> KillReport:
-    """Run ``kills`` writers into ``store``, each killed (SIGKILL) after a random delay."""
+def kill_writers(
+    store: Path, kills: int, seed: int = 0, max_delay: float | None = None
+) -> KillReport:
+    """Run ``kills`` writers into ``store``, each killed (SIGKILL) after a random delay.
+
+    The delay is uniform up to ``max_delay`` s; by default three times one write's duration
+    measured first (so that most writers commit a version or two and die inside the next,
+    however busy the machine is).
+    """
     from eftcli.store import list_versions, record_result
     from eftcli.store_integrity import check_campaign
 
     rng = random.Random(seed)
+    t0 = time.monotonic()
     record_result(store, "before", {"kills": kills})  # imports h5py before the writers fork
+    t1 = time.monotonic()
+    record_result(store, "before", {"kills": kills})
+    if max_delay is None:
+        max_delay = 3.0 * (time.monotonic() - t1) + 0.2 * (t1 - t0)
     committed: list[int] = []
     next_i = 0
     for _ in range(kills):

@@ -16,8 +16,8 @@ fails at once (counted apart, as "memory").
 The report lists, per target, the inputs run and their outcomes (clean, refused,
 crash, non-finite, hang, memory), and every distinct failure with its count and the
 index that replays it (``fuzz.targets.mutated(target, seeds, seed, index + 1)``).  The
-exit code is 0 when no target outside ``pending`` has a crash, hang, memory failure or
-non-finite output, and the kill -9 run lost nothing.
+exit code is 0 when no target has a crash, hang, memory failure or non-finite output, and
+the kill -9 run lost nothing.
 """
 
 from __future__ import annotations
@@ -170,7 +170,6 @@ def main(argv: list[str] | None = None) -> int:
         futures = {n: pool.submit(_run_target, n, args.count, args.seed, logdir) for n in names}
         for n in names:
             r = futures[n].result()
-            r["pending"] = TARGETS[n].pending
             report["targets"][n] = r
             bad = sum(r["outcomes"].get(k, 0) for k in BAD)
             o = r["outcomes"]
@@ -178,12 +177,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"{n:15s} {r['inputs']:6d} inputs  clean {o.get('clean', 0):6d}  refused "
                 f"{o.get('refused', 0):6d}  crash {o.get('crash', 0)}  non-finite "
                 f"{o.get('non-finite', 0)}  hang {o.get('hang', 0)}  memory {o.get('memory', 0)}"
-                f"  ({r['seconds']:.0f} s){'  PENDING: ' + r['pending'] if r['pending'] else ''}",
+                f"  ({r['seconds']:.0f} s)",
                 flush=True,
             )
             for what, c in sorted(r["failures"].items(), key=lambda kv: -kv[1]["count"])[:10]:
                 print(f"    {c['count']:5d} x {what[:150]} (first: input {c['first_index']})")
-            if bad and not r["pending"]:
+            if bad:
                 report.setdefault("failed", []).append(n)
     if args.kills:
         k = _kill9(args.kills, args.seed)

@@ -51,9 +51,6 @@ class Target:
     specials : callable
         ``specials() -> list[bytes]``: hand-made inputs of the failure classes found
         before (BOM, CR line ends, 400-digit integers, ...), run before the mutations.
-    pending : str
-        Why the reader is known to fail still (a reader being rewritten elsewhere): its
-        failures are reported, and expected, until the rewrite lands.
     """
 
     name: str
@@ -63,7 +60,6 @@ class Target:
     numbers: Callable[[Any], Iterable[Any]]
     binary: bool = False
     specials: Callable[[], list[bytes]] = field(default=lambda: [])
-    pending: str = ""
 
 
 TARGETS: dict[str, Target] = {}
@@ -696,11 +692,6 @@ register(
 
 
 # -- ground-motion records (eftcli.records) ------------------------------------------------
-#: eftcli.records is being rewritten; until then its readers let a value of 1e308 g through
-#: as an infinite acceleration (the failure classes ``make fuzz`` lists for them).
-RECORDS_PENDING = "eftcli.records: a value of 1e308 g reads as an infinite acceleration"
-
-
 def _read_record(units: str | None) -> Callable[[Path, Path], Any]:
     def read(path: Path, workdir: Path) -> Any:
         from eftcli.records import read_record
@@ -740,7 +731,6 @@ register(
         _read_record(None),
         _record_numbers,
         specials=_at2_specials,
-        pending=RECORDS_PENDING,
     )
 )
 register(
@@ -755,7 +745,6 @@ register(
         ],
         _read_record("g"),
         _record_numbers,
-        pending=RECORDS_PENDING,
         specials=lambda: [
             b"time,acceleration\n"
             + b"".join(f"{0.01 * k:.2f},{1e308 if k == 9 else 0.1}\n".encode() for k in range(40))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from eftcli.config import SCHEMA, from_dict, load_system, readiness
@@ -28,9 +26,13 @@ def test_table_4_1_system_derived_values(sdof_system):
 
 def test_damping_from_ratio_and_back():
     cfg = from_dict({"structure": {"mass": 0.04, "stiffness": 4.0, "damping_ratio": 0.05}})
-    c = cfg.require("structure.damping")
-    assert c == pytest.approx(2 * 0.05 * math.sqrt(4.0 * 0.04))
+    # c = 2 zeta sqrt(k m) = 2 x 0.05 x sqrt(0.16) = 0.04 kip*s/in (by hand)
+    assert cfg.require("structure.damping") == pytest.approx(0.04, rel=1e-12)
     assert cfg.require("structure.damping_ratio") == 0.05
+    # Table 4.1 / Section 4.4: W = 15.5 kip, k = 3.96 kip/in and c = 0.024 kip*s/in are
+    # "about 3.0% of critical"; back from 3.0% the thesis's c within 1%.
+    cart = from_dict({"structure": {"weight": 15.5, "stiffness": 3.96, "damping_ratio": 0.030}})
+    assert cart.require("structure.damping") == pytest.approx(0.024, rel=0.01)
 
 
 def test_derived_valve_gain_and_delay():
@@ -217,3 +219,52 @@ def test_every_unit_of_the_schema_has_a_range():
             low, high = spec.bounds()
             assert spec.unit in UNIT_RANGES, (table, key, spec.unit)
             assert 0 < low < high, (table, key)
+
+
+def test_system_record_round_trips_through_the_campaign_store(tmp_path, sdof_system):
+    from typer.testing import CliRunner
+
+    from eftcli.cli.main import app
+    from eftcli.config import SystemRecord
+    from eftcli.store import read_version
+
+    camp = tmp_path / "campaign.h5"
+    res = CliRunner().invoke(app, ["config", "check", str(sdof_system), "--store", str(camp)])
+    assert res.exit_code == 0, res.output
+    v = read_version(camp, "system")
+    assert v.inputs[0].path == str(sdof_system)
+    assert v.units["structure.mass"] == "kip*s^2/in" and v.units["natural_frequency_hz"] == "Hz"
+    assert v.result["structure.weight"] == 15.5  # given
+    assert v.result["structure.mass"] == pytest.approx(15.5 / 386.1)  # derived: m = W/g
+    assert "structure.mass" in v.result["derived_keys"]
+    assert "structure.weight" not in v.result["derived_keys"]
+    back = SystemRecord.from_version(v)
+    assert back == load_system(sdof_system).record()
+    assert back.natural_frequency_hz == pytest.approx(1.5807, abs=1e-4)  # README: f_n
+
+
+def test_limits_and_uncertainty_tables(sdof_system):
+    cfg = load_system(sdof_system)
+    # defaults: the interlocks are half the stroke and the capacity; the leakage range is
+    # Eq. 4.8's 4-8 about the 5.5 of Section 4.5, scaled to the file's C_l
+    assert cfg.require("limits.displacement_interlock") == 5.0
+    assert cfg.require("limits.force_interlock") == 35.0
+    assert cfg.require("uncertainty.leakage_min") == pytest.approx(4.0)
+    assert cfg.require("uncertainty.leakage_max") == pytest.approx(8.0)
+    assert cfg.require("compensation.command_factor") == 1.0
+    given = from_dict(
+        {
+            "actuator": {"stroke": 10.0, "capacity": 35.0},
+            "limits": {"displacement_interlock": 4.0, "force_interlock": 20.0},
+            "uncertainty": {"supply_pressure": 0.04},
+        }
+    )
+    assert given.require("limits.displacement_interlock") == 4.0
+    assert given.require("limits.force_interlock") == 20.0
+    assert given.require("uncertainty.supply_pressure") == 0.04
+    for spec in (*SCHEMA["limits"].values(), *SCHEMA["uncertainty"].values()):
+        assert spec.unit and spec.meaning and spec.source
+    with pytest.raises(ConfigError, match=r"\[uncertainty\] supply_pressure = 4 is beyond"):
+        from_dict({"uncertainty": {"supply_pressure": 4.0}})  # percent typed for a fraction
+    with pytest.raises(ConfigError, match="unknown key"):
+        from_dict({"limits": {"velocity": 30.0}})

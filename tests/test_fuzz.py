@@ -63,15 +63,7 @@ def short_time_limits(monkeypatch):
     monkeypatch.setattr(integrity, "QUICK_SCAN_S", 0.5)
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        # A reader being rewritten elsewhere (Target.pending) is expected to fail until the
-        # rewrite lands; strict, so that the test fails once it passes, to drop the marker.
-        pytest.param(n, marks=pytest.mark.xfail(reason=t.pending, strict=True)) if t.pending else n
-        for n, t in TARGETS.items()
-    ],
-)
+@pytest.mark.parametrize("name", list(TARGETS))
 def test_reader_gives_a_clean_result_or_an_eft_error(name, tmp_path, short_time_limits):
     target = TARGETS[name]
     seeds = target.seeds(tmp_path)

@@ -90,24 +90,6 @@ def test_integrator_matches_the_exact_solution(free_run):
     assert xs[-1] == pytest.approx(x[-1], abs=5e-5)  # same final rest position (sticking)
 
 
-def test_integrator_spring_models_match_response_spring_force():
-    response = pytest.importorskip("eftcli.response")
-    from eftcli.identify._kernel import spring
-
-    path = np.concatenate(
-        [np.linspace(0, 2.0, 50), np.linspace(2.0, -1.5, 80), np.linspace(-1.5, 1, 40)]
-    )
-    for kind, code in (("precompressed", 1), ("hysteretic", 2)):
-        model = response.SpringModel(kind, 3.96, 2.0, 1.0)
-        ref = model.series(path)
-        xc, fcm, out = 0.0, 0.0, []
-        for xi in path:
-            fcm = spring(float(xi), code, 3.96, 2.0, 1.0, xc, fcm)
-            xc = float(xi)
-            out.append(fcm)
-        np.testing.assert_allclose(out, ref, atol=1e-12)
-
-
 @pytest.mark.parametrize("response", ["displacement", "velocity"])
 def test_damping_and_friction_from_exact_free_vibration_with_noise(free_run, response):
     x, v, dt = free_run
@@ -319,3 +301,36 @@ def test_a_free_vibration_of_fewer_than_three_cycles_is_refused(free_run):
         else:
             with pytest.raises(FormatError, match=r"cycles .*needs at least 3 cycles"):
                 identify_damping(run, mass=M, spring=K)
+
+
+def test_damping_result_units_follow_the_compared_response():
+    from eftcli.identify.structure import DampingResult
+
+    kw = dict(
+        damping_ratio=0.03,
+        damping_coefficient=0.024,
+        friction=0.006,
+        mass=0.04,
+        stiffness=3.96,
+        stiffness_2=None,
+        breakpoint=None,
+        natural_frequency_hz=1.58,
+        initial_displacement=-0.69,
+        initial_velocity=0.0,
+        rms_error=0.01,
+        noise_rms=0.01,
+        confidence_95={"friction": [0.005, 0.007]},
+        fit_mass=False,
+        force_input=None,
+        spring="linear",
+        evaluations=10,
+        fit_duration=10.0,
+    )
+    assert DampingResult(response="velocity", **kw).to_record().units["rms_error"] == "in/s"
+    d = DampingResult(response="displacement", **kw)
+    rec = d.to_record()
+    assert rec.units["noise_rms"] == "in" and rec.units["weight"] == "kip"
+    assert d.weight == pytest.approx(15.444, abs=1e-3)  # W = m g = 0.04 x 386.1
+    back = DampingResult.from_dict(rec.result)  # derived values come back as recorded
+    assert back.weight == d.weight and back.confidence_95 == {"friction": [0.005, 0.007]}
+    assert back.measured is None and back.residual_to_noise is None

@@ -290,7 +290,9 @@ def test_values_beyond_the_physical_range_of_their_unit(tmp_path):
     slow = _write_csv(
         tmp_path / "t.csv", ["time", "displacement"], [(10.0 * k, 0.1) for k in range(20)]
     )
-    with pytest.raises(FormatError, match=r"time step 10 is outside time step from 1e-05 to 1 s"):
+    with pytest.raises(
+        FormatError, match=r"time column .time.: 10 s is outside 1e-05 to 1 s \(the time step"
+    ):
         read_run(slow)
 
 
@@ -321,7 +323,7 @@ def test_values_beyond_the_physical_range_of_their_unit(tmp_path):
             lambda f, n: f.attrs.update({"rate": 0}),
             r"root attribute 'rate' \(Hz\) must be a positive number",
         ),
-        (lambda f, n: f.attrs.update({"dt": 1e308}), r"time step 1e\+308 is outside"),
+        (lambda f, n: f.attrs.update({"dt": 1e308}), r"1e\+308 s is outside 1e-05 to 1 s"),
     ],
 )
 def test_hdf5_runs_with_datasets_that_are_not_channels(tmp_path, build, match):
@@ -329,7 +331,7 @@ def test_hdf5_runs_with_datasets_that_are_not_channels(tmp_path, build, match):
     n = 50
     p = tmp_path / "r.h5"
     with h5py.File(p, "w") as f:
-        if "rate" not in match and "time step" not in match:
+        if "rate" not in match and "1e-05 to 1 s" not in match:
             f.create_dataset("time", data=np.arange(n) * 0.01)
         f.create_dataset("velocity", data=np.zeros(n))
         build(f, n)

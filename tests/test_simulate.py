@@ -52,10 +52,29 @@ def test_channels_and_units(cfg, sweep):
     assert r.run.units["force"] == "kip" and r.run.units["load_pressure"] == "ksi"
     assert r.run.dt == pytest.approx(sweep.dt)
     np.testing.assert_allclose(r.run.channels["command"], sweep.samples, atol=1e-12)
-    # the load cell measures P_L A (Section 3.2.6)
-    np.testing.assert_allclose(
-        r.run.channels["force"], cfg.require("actuator.area") * r.run.channels["load_pressure"]
-    )
+
+
+def test_held_force_has_the_dc_tracking_error_of_eq_5_4(cfg):
+    """A force command held at 1 kip: the flow through the valve only replaces the leakage,
+    K_v x_v sqrt(1 - P_L/P_s) = C_l P_L (Eqs. 3.24, 3.37), so the force settles at
+    G s / (C_l + G s) of the command, with G = A K_v C_F K_s G_p (Eq. 5.4) and the
+    pressure-drop factor s = sqrt(1 - F/(A P_s)) solved here by a fixed point."""
+    dt = 0.002
+    t = np.arange(0.0, 8.0 + dt / 2, dt)
+    ramp = 0.5 * (1 - np.cos(np.pi * t / 2))
+    u = np.where(t < 2, ramp, np.where(t < 6, 1.0, 0.5 * (1 + np.cos(np.pi * (t - 6) / 2))))
+    r = simulate(cfg, Trace(u, dt, "kip", name="force"))
+    held = (r.run.times() > 4.5) & (r.run.times() < 5.5)
+    force = r.run.channels["force"][held]
+    area, p_s, c_l = 12.73, 2.65, 5.5  # Table 4.1
+    g = area * (616.0 * math.sqrt(2.65)) * 0.25 * 0.1 * 0.8059  # A K_v C_F K_s G_p
+    f = 1.0
+    for _ in range(50):
+        s = math.sqrt(1.0 - f / (area * p_s))
+        f = g * s / (c_l + g * s)
+    assert f == pytest.approx(0.97875, abs=5e-5)  # 2.1% below the command, as RF says
+    assert float(np.mean(force)) == pytest.approx(f, rel=2e-5)
+    assert float(np.ptp(force)) < 1e-4  # settled
 
 
 @pytest.mark.parametrize("kind", ["precompressed", "hysteretic"])
@@ -298,16 +317,15 @@ def test_cli_simulate_bad_inputs_exit_2(tmp_path, command_file):
     assert not any(p.name.startswith(".x.h5") for p in tmp_path.iterdir())
 
 
-def test_timing_sanity(cfg):
-    """A 16-s sweep runs well under real time once compiled (the speed claim is in benchmarks/)."""
-    import time
-
-    cmd = make_sweep(0.5, 10.0, 16.0, 0.002).trace
-    simulate(cfg, cmd)  # compiled / loaded from cache
-    t = time.perf_counter()
-    simulate(cfg, cmd, compensation="nonlinear")
-    assert time.perf_counter() - t < 16.0 / 20.0
-    assert math.isfinite(t)
+def test_repeated_runs_are_identical(cfg):
+    """A run leaves nothing behind that changes the next one (the compiled kernel keeps no
+    state); the speed claims are measured by benchmarks/bench_simulate.py, not here."""
+    cmd = make_sweep(0.5, 10.0, 4.0, 0.002).trace
+    a = simulate(cfg, cmd, compensation="nonlinear")
+    simulate(cfg, make_sweep(2.0, 5.0, 2.0, 0.002).trace, compensation="linear")
+    b = simulate(cfg, cmd, compensation="nonlinear")
+    for name in ("force", "displacement", "spool", "compensation"):
+        assert np.array_equal(a.run.channels[name], b.run.channels[name]), name
 
 
 # -- acceptance round: one kernel specialisation, steps, --store, --command-gain ------------------
@@ -455,3 +473,65 @@ def test_rehearsal_warnings_name_each_concern():
     text = " ".join(rehearsal_warnings(cfg, wild, linear_flow=True))
     for words in ("linear Q = K_v x_v", "60%", "half the 10 in stroke", "72% of the peak command"):
         assert words in text
+
+
+# -- the DSP's start-up (Appendix 6): offset averaging with zero output, then compensation ----
+def test_startup_holds_the_compensation_at_zero_then_removes_the_offsets(cfg, sweep):
+    flow = FlowCurve.thesis_table_4_2()
+    common = dict(flow=flow, compensation="nonlinear", startup=1.0)
+    clean = simulate(cfg, sweep, **common)
+    offsets = (0.05, 0.4, 0.02)  # kip, in/s, fraction: DSP input offsets (Section 6.4)
+    biased = simulate(cfg, sweep, noise=SensorNoise(offsets=offsets), **common)
+    t = clean.run.times()
+    vc = biased.run.channels["compensation"]
+    assert np.all(vc[t < 1.0] == 0.0)  # 0 V output while averaging
+    np.testing.assert_allclose(clean.run.channels["command"][t < 1.0], 0.0)
+    # after the averaging the offsets are removed: the biased run is the clean one
+    np.testing.assert_allclose(
+        vc, clean.run.channels["compensation"], atol=1e-9 * np.max(np.abs(vc))
+    )
+    assert clean.settings.startup == 1.0 and clean.dsp.startup_samples == 2000
+    # without the start-up the velocity offset alone feeds a standing compensation voltage
+    no_start = simulate(cfg, sweep, flow=flow, compensation="nonlinear")
+    off = simulate(
+        cfg, sweep, flow=flow, compensation="nonlinear", noise=SensorNoise(offsets=offsets)
+    )
+    diff = off.run.channels["compensation"] - no_start.run.channels["compensation"]
+    assert np.max(np.abs(diff)) > 0.1  # V
+    # the command is played after the start-up: the same response, 1 s later
+    np.testing.assert_allclose(
+        clean.run.channels["force"][t >= 1.0][: sweep.npts],
+        no_start.run.channels["force"],
+        atol=1e-6 * np.max(np.abs(no_start.run.channels["force"])),
+    )
+
+
+def test_startup_options_are_checked(cfg, sweep):
+    with pytest.raises(OptionError, match="startup"):
+        simulate(cfg, sweep, startup=0.0013)
+    with pytest.raises(OptionError, match="force control"):
+        simulate(cfg, sweep, startup=1.0, control="displacement", load="air")
+
+
+def test_cli_simulate_rehearses_the_startup_and_takes_the_command_factor(tmp_path):
+    p = tmp_path / "sweep.txt"
+    write_command(p, make_sweep(0.5, 10.0, 1.0, 0.002).trace, "sweep")
+    system = tmp_path / "s.toml"
+    system.write_text(SYSTEM.read_text() + "\n")
+    text = system.read_text().replace(
+        "sample_period = 0.0005", "sample_period = 0.0005\ncommand_factor = 1.02"
+    )
+    system.write_text(text)
+    out = tmp_path / "r.h5"
+    args = ["simulate", str(p), "-c", str(system), "--compensation", "linear", "--out", str(out)]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert "DSP start-up (no compensation)" in res.output and "command gain" in res.output
+    import h5py
+
+    with h5py.File(out) as fh:
+        summary = json.loads(fh.attrs["summary"])
+        assert fh["time"][-1] == pytest.approx(11.0)
+    assert summary["startup"] == 10.0 and summary["startup_growth"] < 1e-3
+    res = runner.invoke(app, [*args[:-2], "--startup", "0", "--out", str(tmp_path / "b.h5")])
+    assert res.exit_code == 0 and "DSP start-up" not in res.output

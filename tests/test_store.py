@@ -498,7 +498,7 @@ def test_kill_9_at_random_moments_loses_no_version(tmp_path: Path) -> None:
     sys.path.insert(0, str(REPO))
     from fuzz.kill9 import kill_writers
 
-    r = kill_writers(tmp_path / "campaign.h5", kills=12, seed=3, max_delay=0.3)
+    r = kill_writers(tmp_path / "campaign.h5", kills=12, seed=3)
     assert r.ok, r
     assert r.committed > 0 and r.temp_files_after_next_write == 0
 

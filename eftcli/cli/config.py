@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from .common import note, print_table, warn
+from .common import STORE, check_store, note, print_table, record_step, warn
 
 
 def register(app: typer.Typer) -> None:
@@ -18,10 +18,12 @@ def register(app: typer.Typer) -> None:
 
 def check(
     file: Path = typer.Argument(..., help="System file (TOML; kip, in, s, ksi, in^3/s)."),
+    store: Path | None = STORE,
 ) -> None:
     """Validate a system file; print each value with its unit and the derived quantities."""
     from ..config import SCHEMA, consistency, load_system, readiness
 
+    check_store(store)
     cfg = load_system(file)
     rows = []
     for dotted, value, unit, how in cfg.summary():
@@ -45,3 +47,4 @@ def check(
     for message in consistency(cfg):
         warn(message)
     note(f"sha256 {cfg.sha256}")
+    record_step(store, "system", cfg.record(), inputs=[file])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from enum import StrEnum
 from pathlib import Path
 
 import typer
@@ -44,12 +45,13 @@ def gain(
 ) -> None:
     """Maximum stable controller P gain (Routh's criterion on Eq. 5.1, cross-checked by the roots).
 
-    As in Appendix 3 the controller is its P gain alone: the D gain is not in the Routh
-    analysis (the JSON says so with ``d_gain_in_model: false``); the maximum P gain with the
-    system file's D gain is reported beside it for information.
+    As in Appendix 3 the Routh analysis takes the controller's P gain alone (the JSON says
+    so with ``d_gain_in_model: false``).  The limit of the loop as run - the PD controller,
+    the leakage, the DSP's 10 s start-up without compensation and the compensated loop - is
+    reported beside it (``p_gain_limit``; ``stable``): it is the limit eft check applies.
     """
     from ..config import load_system
-    from ..design.stability import GAIN_UNITS, design_gain, parse_range, sign_changes
+    from ..design.stability import design_gain, parse_range, sign_changes
 
     check_outputs(force, out, plot)
     check_store(store)
@@ -65,7 +67,7 @@ def gain(
             ("crossing mode frequency", r.crossing_frequency_hz, "Hz"),
             ("proportional leakage C_l", r.leakage, "in^3/s/ksi"),
             ("P gain shown", r.p_gain, "-"),
-            ("stable at that gain", r.stable, ""),
+            ("stable at that gain, P controller alone", r.stable_p_only, ""),
             ("D gain G_d (system file; not in the model above)", r.d_gain, "s"),
             ("max P gain with G_p + G_d s (roots, for information)", r.max_p_gain_with_d_gain, "-"),
         ],
@@ -74,6 +76,31 @@ def gain(
         "The model is the P controller alone, as in Appendix 3: the D gain is ignored by the "
         "Routh array, the roots and the poles shown."
     )
+    if r.loop is not None:
+        lp = r.loop
+        rows = [
+            ("start-up loop limit (no compensation, Appendix 6)", lp.startup.limit, "-"),
+        ]
+        if lp.compensated is not None:
+            rows += [
+                ("compensated loop limit", lp.compensated.limit, "-"),
+                (
+                    "compensated structural damping ratio",
+                    lp.compensated.structure_damping_ratio,
+                    "-",
+                ),
+            ]
+        rows += [
+            ("P gain limit of the loop as run", lp.limit, "-"),
+            ("margin at G_p", lp.value_in("margin", "%"), "%"),
+            ("stable as run", lp.stable, ""),
+        ]
+        print_table(
+            f"The loop as run at G_p = {lp.p_gain:.5g} (PD controller G_d = {lp.value_in('d_gain', 'ms'):g} ms, "
+            f"C_l = {lp.leakage:g} in^3/s/ksi; the limit eft check applies)",
+            rows,
+        )
+        (note if lp.stable else warn)(lp.advice())
     n = len(r.routh_array)
     rows = [
         (f"s^{n - 1 - i}", *(v if v != 0.0 or j == 0 else "" for j, v in enumerate(row)))
@@ -89,36 +116,29 @@ def gain(
         f"Routh first column: {sign_changes(r.routh_first_column)} sign changes = "
         "number of poles in the right half-plane"
     )
-    seen = set()
-    pole_rows = []
-    for p in r.poles:
-        key = (round(p.real, 6), round(abs(p.imag), 6))
-        if key in seen:
-            continue
-        seen.add(key)
-        pole_rows.append((p.real, abs(p.imag), p.frequency_hz, p.damping_ratio))
+    pole_rows = [(p.real, p.imag, p.frequency_hz, p.damping_ratio) for p in r.distinct_poles()]
     print_table(
         f"Poles at G_p = {r.p_gain:.5g} (conjugate pairs once)",
         pole_rows,
         ("real (rad/s)", "+-imag (rad/s)", "frequency (Hz)", "damping ratio"),
     )
-    tables = None
     if design.curve is not None:
         c = design.curve
+        cols = [c.leakage.tolist(), c.max_p_gain.tolist()]
+        names = ("C_l (in^3/s/ksi)", "max P gain, P only (Fig. 7.2)")
+        if c.max_p_gain_as_run is not None:
+            cols.append(c.max_p_gain_as_run.tolist())
+            names += ("limit of the loop as run",)
         print_table(
-            "Maximum P gain against leakage (Fig. 7.2)",
-            list(zip(c.leakage.tolist(), c.max_p_gain.tolist(), strict=True)),
-            ("C_l (in^3/s/ksi)", "max P gain (-)"),
+            "Maximum P gain against leakage (Fig. 7.2)", list(zip(*cols, strict=True)), names
         )
-        tables = {"leakage_curve": {"leakage": c.leakage, "max_p_gain": c.max_p_gain}}
-    result = design.to_dict()
-    write_result(out, result, force)
+    write_result(out, design.to_dict(), force)
     if plot is not None:
         from ..plots.design import plot_gain
 
         plot_gain(design, plot, force)
         note(f"wrote {plot}")
-    record_step(store, "design/gain", result, GAIN_UNITS, [config], tables)
+    record_step(store, "design/gain", design, inputs=[config])
 
 
 def flow_test(
@@ -202,22 +222,8 @@ def flow_test(
             + ", ".join(f"{x:g}" for x in beyond)
             + " need a command beyond +-10 V or the half stroke: not reachable with this plan"
         )
-    result = plan.to_dict()
-    write_result(out, result, force)
-    record_step(
-        store,
-        "design/flow-test",
-        result,
-        {
-            "frequency_initial": "Hz",
-            "frequency_secant": "Hz",
-            "flow_gain": "in^3/s",
-            "secant_gain": "in^3/s",
-            "displacement_conversion": "V/in",
-            "area": "in^2",
-        },
-        [config],
-    )
+    write_result(out, plan.to_dict(), force)
+    record_step(store, "design/flow-test", plan, inputs=[config])
 
 
 def compensation(
@@ -231,7 +237,7 @@ def compensation(
 ) -> None:
     """Constants the DSP needs: K_c (Eq. 6.2), T_ld (Eq. 5.6), lead coefficients (Eq. 6.4), RF (Eq. 5.4)."""
     from ..config import load_system
-    from ..design.compensation import COMPENSATION_UNITS, design_compensation
+    from ..design.compensation import design_compensation
 
     check_outputs(force, out)
     check_store(store)
@@ -240,22 +246,22 @@ def compensation(
     c_cur, c_in, c_out = d.lead_coefficients
     rows = [
         ("compensation gain K_c (Eq. 6.2)", d.compensation_gain, "-"),
-        ("servovalve delay T_d", d.delay * 1e3, "ms"),
-        ("controller lead G_d/G_p", d.controller_lead * 1e3, "ms"),
-        ("lead time T_ld (Eq. 5.6)", d.lead_time * 1e3, "ms"),
+        ("servovalve delay T_d", d.value_in("delay", "ms"), "ms"),
+        ("controller lead G_d/G_p", d.value_in("controller_lead", "ms"), "ms"),
+        ("lead time T_ld (Eq. 5.6)", d.value_in("lead_time", "ms"), "ms"),
         ("alpha", d.alpha, "-"),
-        ("sample period T", d.sample_period * 1e3, "ms"),
+        ("sample period T", d.value_in("sample_period", "ms"), "ms"),
         ("c_cur (Eq. 6.4)", c_cur, "-"),
         ("c_in", c_in, "-"),
         ("c_out", c_out, "-"),
-        ("tracking error RF (Eq. 5.4)", d.tracking_error * 100, "%"),
+        ("tracking error RF (Eq. 5.4)", d.value_in("tracking_error", "%"), "%"),
         ("initial flow gain K_v (Eq. 4.7)", d.flow_gain, "in^3/s"),
     ]
     if d.valve_model is not None:
         rows += [
-            ("Eq. 4.6 delay A_v/(K_3 K_vp)", d.valve_model.delay * 1e3, "ms"),
+            ("Eq. 4.6 delay A_v/(K_3 K_vp)", d.valve_model.value_in("delay", "ms"), "ms"),
             ("Eq. 4.6 natural frequency", d.valve_model.natural_frequency_hz, "Hz"),
-            ("Eq. 4.6 damping ratio", d.valve_model.damping_ratio * 100, "%"),
+            ("Eq. 4.6 damping ratio", d.valve_model.value_in("damping_ratio", "%"), "%"),
         ]
     if d.capacities is not None:
         c = d.capacities
@@ -267,9 +273,16 @@ def compensation(
             ("limit: peak velocity (80% flow / A)", c.max_velocity, "in/s"),
         ]
     print_table("Compensation constants (Sections 5.4.1, 6.3)", rows)
-    result = d.to_dict()
-    write_result(out, result, force)
-    record_step(store, "design/compensation", result, COMPENSATION_UNITS, [config])
+    write_result(out, d.to_dict(), force)
+    record_step(store, "design/compensation", d, inputs=[config])
+
+
+class CheckCompensation(StrEnum):
+    """Compensation the DSP will run (Sections 6.3-6.4)."""
+
+    nonlinear = "nonlinear"
+    linear = "linear"
+    none = "none"
 
 
 def check(
@@ -280,15 +293,51 @@ def check(
     flow: Path | None = typer.Option(
         None,
         "--flow",
-        help="Identified flow table CSV (spool fraction, flow in^3/s); default linear K_v.",
+        help="Identified flow table CSV (spool fraction, flow in^3/s); default linear K_v. "
+        "Refused when its initial slope is not 0.7-1.3 x the system file's K_v.",
     ),
+    robust: bool = typer.Option(
+        False,
+        "--robust",
+        help="Also rehearse the corners of [uncertainty] (flow curve, delay, supply pressure, "
+        "leakage, damping) in parallel and report each row's worst value and corner.",
+    ),
+    accept_marginal: bool = typer.Option(
+        False,
+        "--accept-marginal",
+        help="Exit 0 on a marginal verdict (nominal passes, a corner does not); default exit 1.",
+    ),
+    leakage_range: str | None = typer.Option(
+        None,
+        "--leakage-range",
+        help="Leakage of the robust corners START:STOP (in^3/s/ksi); default [uncertainty] "
+        "leakage_min/max (4/5.5 and 8/5.5 of C_l, Eq. 4.8).",
+    ),
+    header: Path | None = typer.Option(
+        None,
+        "--header",
+        help="An eft_nonlinear.h to compare with the system file (and --flow); any value "
+        "that differs fails the check.",
+    ),
+    compensation: CheckCompensation = typer.Option(
+        CheckCompensation.nonlinear, "--compensation", help="Compensation the DSP will run."
+    ),
+    level: float = typer.Option(1.0, "--level", help="Compensation level, fraction."),
     out: Path | None = OUT,
     store: Path | None = STORE,
     force: bool = FORCE,
 ) -> None:
-    """Match test and equipment capacity (Appendix 3); exit code 1 when a limit is exceeded."""
+    """Go/no-go of a command: capacity (Appendix 3), stability, signals and a rehearsal.
+
+    Exit 0 pass, 1 fail or marginal (a robust corner fails; 0 with --accept-marginal), 2 bad
+    input.  The rehearsal runs the 10 s DSP start-up (no compensation, Appendix 6) before
+    the command.
+    """
     from ..config import load_system
-    from ..design.capacity import check_capacity
+    from ..design.compensation import check_flow_table
+    from ..design.gonogo import go_no_go
+    from ..design.stability import parse_range
+    from ..fileio import check_input
     from ..flowtable import read_flow_table
     from ..force_commands import read_command
     from .exit_codes import EXIT_LIMIT
@@ -299,7 +348,24 @@ def check(
     cfg = load_system(config)
     command = read_command(command_file)
     curve = None if flow is None else read_flow_table(flow)
-    result = check_capacity(cfg, command, curve)
+    if curve is not None:
+        check_flow_table(curve, cfg, "--flow")
+    if header is not None:
+        check_input(header)
+    lr = None
+    if leakage_range is not None:
+        r = parse_range(leakage_range)
+        lr = (float(r[0]), float(r[-1]))
+    result = go_no_go(
+        cfg,
+        command,
+        flow=curve,
+        compensation=compensation.value,
+        level=level,
+        header=header,
+        robust=robust,
+        leakage_range=lr,
+    )
     rows = []
     for i in result.items:
         op = "<=" if i.kind == "max" else ">="
@@ -309,28 +375,59 @@ def check(
                 i.value,
                 f"{op} {i.limit:.4g}",
                 i.unit,
-                f"{100 * i.margin:.1f}%",
+                # against a limit of 0 the margin is the difference itself (in the row's unit)
+                f"{i.margin:.3g}" if i.limit == 0 and i.unit != "-" else f"{100 * i.margin:.1f}%",
                 "-" if i.time is None else f"{i.time:.3f}",
                 "ok" if i.passed else ("EXCEEDED" if i.kind == "max" else "TOO LOW"),
             )
         )
     print_table(
-        f"Capacity check of {command_file.name} (Appendix 3)",
+        f"Go/no-go of {command_file.name} (Appendix 3 and the loop as run)",
         rows,
         ("check", "value", "limit", "unit", "margin", "time (s)", "verdict"),
     )
+    if robust:
+        print_table(
+            f"Robust rehearsal: the worst of {len(result.corners)} corners of [uncertainty]",
+            [
+                (
+                    r.name,
+                    r.worst_value,
+                    r.worst_limit,
+                    f"{100 * r.worst_margin:.1f}%",
+                    r.corners_failed,
+                    r.worst_corner if r.corners_failed else "-",
+                )
+                for r in result.robust
+            ],
+            ("check", "worst value", "limit", "margin", "corners failed", "worst corner"),
+        )
     from ..force_commands import mass_warnings
 
+    for i in result.items:  # the stability rows say what is true and what would change it
+        if i.group == "stability" or (i.group == "DSP header" and not i.passed):
+            (note if i.passed else warn)(f"{i.name}: {i.rule}")
     for message in mass_warnings(command, cfg.require("structure.mass", "eft check")):
         warn(message)
     if curve is None:
         warn(
-            "no --flow: the spool check used the linear Q = K_v x_v (Eq. 3.45), which overstates "
-            "the valve's flow at large openings; give the identified flow table (eft identify flow)"
+            "no --flow: the spool check and the rehearsal used the linear Q = K_v x_v (Eq. 3.45), "
+            "which overstates the valve's flow at large openings; give the identified flow "
+            "table (eft identify flow)"
+        )
+    if result.rehearsal.diverged:
+        warn(f"the rehearsal stopped: {result.rehearsal.diverged}")
+    if robust:
+        note(
+            f"robust: {len(result.corners)} corners, {result.corners_failed} with a row beyond "
+            "its limit"
         )
     note(f"verdict: {result.verdict}")
+    for reason in result.reasons:
+        note(f"  {reason}")
     data = result.to_dict()
     write_result(out, data, force)
+    ok = result.verdict == "pass" or (result.verdict == "marginal" and accept_marginal)
     if store is not None:
         # One step per command, as the pipeline records it: check/<command file stem>.
         from ..store import record_result
@@ -340,13 +437,13 @@ def check(
             step,
             data,
             units=CHECK_UNITS,
-            inputs=[str(p) for p in (command_file, config, flow) if p is not None],
+            inputs=[str(p) for p in (command_file, config, flow, header) if p is not None],
             outputs=[out] if out is not None else [],
             command_line=command_line(),
-            status="ok" if result.passed else "failed",
+            status="ok" if ok else "failed",
         )
         note(f"recorded in {store}:{where}")
-    if not result.passed:
+    if not ok:
         raise typer.Exit(EXIT_LIMIT)
 
 

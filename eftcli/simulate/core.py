@@ -69,26 +69,34 @@ class SensorNoise:
         Velocity transducer, in/s.
     spool : float
         Spool LVDT, fraction of full opening.
+    offsets : tuple of float
+        Constant offsets of the DSP's force (kip), velocity (in/s) and spool (fraction)
+        inputs (Section 6.4: the spool signal "always contained offsets"); the DSP's start-up
+        averages and removes them (Appendix 6).  Default none.
     """
 
     force: float = 0.0
     displacement: float = 0.0
     velocity: float = 0.0
     spool: float = 0.0
+    offsets: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in ("force", "displacement", "velocity", "spool"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise OptionError(f"{name} noise must be non-negative and finite, got {v!r}")
+        if len(self.offsets) != 3 or not all(math.isfinite(v) for v in self.offsets):
+            raise OptionError(f"offsets must be three finite values, got {self.offsets!r}")
 
     def to_dict(self) -> dict[str, float]:
-        """RMS values (kip, in, in/s, fraction)."""
+        """RMS values (kip, in, in/s, fraction) and the DSP input offsets."""
         return {
             "force_kip": self.force,
             "displacement_in": self.displacement,
             "velocity_in_per_s": self.velocity,
             "spool_fraction": self.spool,
+            "offsets_force_velocity_spool": list(self.offsets),
         }
 
 
@@ -126,6 +134,10 @@ class SimulationSettings:
         Source of the plant's flow curve.
     command_gain : float
         Factor on the command passed to the controller (Appendix 6's ``cmd*1.02``), -.
+    startup : float
+        DSP start-up before the command (offset averaging, zero output; Appendix 6), s.
+    initial_force : float
+        Initial actuator force (the start-up's disturbance), kip.
     """
 
     compensation: str
@@ -142,6 +154,8 @@ class SimulationSettings:
     compensator_flow: str
     plant_flow: str
     command_gain: float = 1.0
+    startup: float = 0.0
+    initial_force: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready settings (s, fraction)."""
@@ -210,6 +224,16 @@ class SimulationResult:
         return self.run.trace(name)
 
 
+def startup_disturbance(cfg) -> float:
+    """The force disturbance a rehearsed start-up begins from, kip:
+    :data:`eftcli.limits.STARTUP_DISTURBANCE` or ten times the structure's Coulomb friction
+    (``structure.friction``), whichever is larger (friction holds smaller oscillations)."""
+    from ..limits import STARTUP_DISTURBANCE
+
+    friction = cfg.optional("structure.friction") or 0.0
+    return max(STARTUP_DISTURBANCE.value, 10.0 * friction)
+
+
 def _command_trace(command: Trace, control: str) -> tuple[np.ndarray, float]:
     # a writable copy: the compiled kernel is specialised (and cached) for writable arrays only
     samples = np.array(command.samples, dtype=float)
@@ -262,6 +286,9 @@ def simulate(
     initial_displacement: float = 0.0,
     check_step: bool = False,
     command_gain: float = 1.0,
+    startup: float = 0.0,
+    initial_force: float = 0.0,
+    compensator_config=None,
 ) -> SimulationResult:
     """Simulate the test system under a command (Chapter 3 model, Section 6.4 compensation).
 
@@ -312,6 +339,19 @@ def simulate(
         leakages, Section 7.1.1).  The recorded ``command`` channel stays the command as
         given, so the tracking error is measured against the intended force.  Force
         control only; default 1 (the command passed unchanged).
+    startup : float
+        DSP start-up before the command, s (Appendix 6: 10 s, ``ii > 10/DT``; Section 6.4):
+        the command is played after it (the recorded channels include it, with the command
+        at 0), and for as many DSP samples the compensator only averages its inputs and
+        outputs 0 V, then removes those averages (the offsets).  Force control only; must be
+        a whole number of command steps.
+    initial_force : float
+        Initial actuator force A P_L, kip: a disturbance for the start-up loop to let decay
+        (stable) or grow (unstable); e.g. :func:`startup_disturbance`.
+    compensator_config : SystemConfig or None
+        The system file the DSP's constants come from (area, gains, P_s, delay, alpha),
+        when the plant differs from what the compensator assumes (``eft check --robust``
+        corners); default ``cfg``.
 
     Raises
     ------
@@ -329,12 +369,30 @@ def simulate(
     if compensation != "none" and control != "force":
         raise OptionError("velocity feedback compensation needs force control")
     comp_curve = compensator_flow if compensator_flow is not None else flow
-    dsp = DspParams.from_config(cfg, comp_curve, compensation, level=level, delay=delay)
+    dsp_cfg = cfg if compensator_config is None else compensator_config
+    dsp = DspParams.from_config(dsp_cfg, comp_curve, compensation, level=level, delay=delay)
     if compensation != "none" and p_gain is not None:
         dsp = replace(dsp, p_gain=float(p_gain))
     noise = noise or SensorNoise()
     period = dsp.sample_period
     samples, cmd_dt = _command_trace(command, control)
+    pad = 0
+    if startup:
+        if control != "force":
+            raise OptionError("a DSP start-up (--startup) applies to force control only")
+        pad = int(round(startup / cmd_dt))
+        if not (math.isfinite(startup) and startup > 0) or abs(pad * cmd_dt - startup) > 1e-9:
+            raise OptionError(
+                f"start-up (--startup) must be a positive multiple of the command step "
+                f"{cmd_dt:g} s, got {startup!r} s"
+            )
+        if abs(period * round(startup / period) - startup) > 1e-9:
+            raise OptionError(
+                f"start-up {startup:g} s must be a whole number of DSP periods {period:g} s"
+            )
+        samples = np.concatenate([np.zeros(pad), samples])
+        if compensation != "none":
+            dsp = replace(dsp, startup_samples=int(round(startup / period)))
     if not (math.isfinite(command_gain) and command_gain > 0):
         raise OptionError(
             f"command gain (--command-gain) must be a positive factor, got {command_gain!r}"
@@ -361,11 +419,16 @@ def simulate(
     rng = np.random.default_rng(seed)
     dsp_noise = np.zeros((nper + 1, 3))
     if compensation != "none":
-        dsp_noise[:, 0] = noise.force * rng.standard_normal(nper + 1)
-        dsp_noise[:, 1] = noise.velocity * rng.standard_normal(nper + 1)
-        dsp_noise[:, 2] = noise.spool * rng.standard_normal(nper + 1)
+        f0, v0, s0 = noise.offsets
+        dsp_noise[:, 0] = f0 + noise.force * rng.standard_normal(nper + 1)
+        dsp_noise[:, 1] = v0 + noise.velocity * rng.standard_normal(nper + 1)
+        dsp_noise[:, 2] = s0 + noise.spool * rng.standard_normal(nper + 1)
     y0 = np.zeros(5)
     y0[0] = float(initial_displacement)
+    if initial_force:
+        if not math.isfinite(initial_force) or control != "force":
+            raise OptionError("an initial force disturbance needs force control and a finite value")
+        y0[2] = float(initial_force) / plant.area
 
     def run_at(nsub_: int, every: int) -> tuple[np.ndarray, int]:
         n_out = (nper * nsub_) // every + 1
@@ -386,7 +449,7 @@ def simulate(
             nper,
             every,
             y0.copy(),
-            np.zeros((7, 5)),
+            np.zeros((8, 5)),
             dsp_noise,
             out,
             None if control == "force" else np.zeros(1),
@@ -443,7 +506,9 @@ def simulate(
         compensation=compensation,
         level=float(level) if compensation != "none" else 0.0,
         delay=(
-            float(delay) if delay is not None else cfg.require("servovalve.delay", "compensation")
+            float(delay)
+            if delay is not None
+            else dsp_cfg.require("servovalve.delay", "compensation")
         )
         if compensation != "none"
         else 0.0,
@@ -460,6 +525,8 @@ def simulate(
         else "none",
         plant_flow=flow.provenance.source if flow is not None else "linear K_v",
         command_gain=float(command_gain),
+        startup=pad * cmd_dt,
+        initial_force=float(initial_force),
     )
     return SimulationResult(run, settings, plant, dsp, nsat, check)
 
