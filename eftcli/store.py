@@ -562,6 +562,35 @@ def _open_read(store: str | os.PathLike[str]):  # -> h5py.File
     return f
 
 
+def _format_attr(path: Path) -> str:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return str(f.attrs.get("format", ""))
+
+
+def is_campaign(path: str | os.PathLike[str]) -> bool:
+    """True when ``path`` is an eftcli campaign file (for commands that take a campaign file
+    or a lab run).  A sealed file is known by its first bytes; a file of the first format is
+    asked for its ``format`` attribute in a bounded read (a damaged file can hang HDF5)."""
+    from .bounded import bounded_call, read_timeout
+
+    p = Path(path)
+    if not p.is_file():
+        return False
+    with open(p, "rb") as fh:
+        head = fh.read(len(_MAGIC))
+    if head == _MAGIC:
+        return True
+    if not head.startswith(_HDF5_SIGNATURE):
+        return False
+    try:
+        fmt = bounded_call(_format_attr, p, timeout=read_timeout(0), what=str(p))
+    except EftError:
+        return False
+    return fmt == FORMAT
+
+
 def _digest_group(group: Any) -> str:
     """SHA-256 of everything in a version group (attributes, datasets, sub-groups) except
     its own ``content_sha256`` attribute: the same bytes give the same digest."""
@@ -1049,6 +1078,7 @@ __all__ = [
     "Table",
     "Version",
     "check_writable",
+    "is_campaign",
     "current_versions",
     "export_table",
     "list_versions",

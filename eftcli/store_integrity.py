@@ -30,7 +30,7 @@ MAX_STALLS = 3
 #: Time limit, s, of the quick scan that names the last good version in the error about a
 #: damaged file (plus the per-megabyte allowance of :func:`eftcli.bounded.read_timeout`);
 #: ``eft store check`` and ``repair`` allow the full :data:`eftcli.bounded.READ_TIMEOUT_S`.
-QUICK_SCAN_S = 2.0
+QUICK_SCAN_S = 3.0
 GOOD_STATES = ("ok", "no checksum")
 
 
@@ -284,10 +284,14 @@ def _checked(found: _Scan) -> tuple[VersionCheck, ...]:
 def _summary(path: Path, found: _Scan) -> str:
     checks = _checked(found)
     good = [v for v in checks if v.good]
+    of = f"{len(checks)} versions" if found.complete else f"{len(checks)} versions read before "
+    of += "" if found.complete else "the scan stopped; eft store check reads them all"
+    if not checks:
+        return "no version could be read"
     if not good:
-        return "no version is readable"
+        return "no version is readable" if found.complete else f"no good version among {of}"
     last = max(good, key=_recorded)
-    return f"last good version {last.name} ({len(good)} of {len(checks)} versions readable)"
+    return f"last good version {last.name} ({len(good)} of {of} good)"
 
 
 def damaged_error(path: Path, data: bytes, why: str) -> DamagedFileError:

@@ -249,6 +249,57 @@ CASES = [
     ("store check: damaged", ["store", "check", "{badcamp.h5}"]),
     ("store repair: garbage", ["store", "repair", "{garbage.h5}", "--out", "new.h5"]),
     ("report: damaged", ["report", "{badcamp.h5}", "--out", "r.html"]),
+    ("screen: bad system", ["screen", "{record.at2}", "-c", "{bad.toml}", "--out", "o.csv"]),
+    (
+        "test import: long field",
+        [
+            "test",
+            "import",
+            "{badrun.csv}",
+            "--command",
+            "{cmd.txt}",
+            "-c",
+            "{system.toml}",
+            "--store",
+            "c.h5",
+            "--out",
+            "o.json",
+        ],
+    ),
+    (
+        "evaluate: long field",
+        [
+            "evaluate",
+            "{badrun.csv}",
+            "--command",
+            "{cmd.txt}",
+            "-c",
+            "{system.toml}",
+            "--out",
+            "o.json",
+        ],
+    ),
+    (
+        "diagnose: long field",
+        [
+            "diagnose",
+            "{badrun.csv}",
+            "--command",
+            "{cmd.txt}",
+            "-c",
+            "{system.toml}",
+            "--out",
+            "o.json",
+        ],
+    ),
+    (
+        "actuator-effect: long field",
+        ["actuator-effect", "{badrun.csv}", "-c", "{system.toml}", "--out", "o.json"],
+    ),
+    (
+        "compare: long field",
+        ["compare", "{badrun.csv}", "{badrun.csv}", "-c", "{system.toml}", "--out", "o.json"],
+    ),
 ]
 
 #: Commands with --store, healthy inputs, and the damaged campaign file.
@@ -284,10 +335,31 @@ STORE_CASES = [
     ["export", "header", "{flow.csv}", "-c", "{system.toml}", "--out", "o.h"],
     ["export", "compensator", "-c", "{system.toml}", "--out-dir", "."],
     ["simulate", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.h5", "--plot", "o.png"],
+    ["config", "check", "{system.toml}"],
+    [
+        "test",
+        "import",
+        "{valve.csv}",
+        "--command",
+        "{cmd.txt}",
+        "-c",
+        "{system.toml}",
+        "--out",
+        "o.json",
+    ],
+    ["evaluate", "{valve.csv}", "--command", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.json"],
+    ["diagnose", "{valve.csv}", "--command", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.json"],
+    ["actuator-effect", "{valve.csv}", "-c", "{system.toml}", "--out", "o.json"],
 ]
 
 
-def _replay(args: list[str], inputs: dict[str, Path], workdir: Path, monkeypatch) -> None:
+_DAMAGED = ("bad", "garbage", "existing", "p0")
+
+
+def _replay(
+    args: list[str], inputs: dict[str, Path], workdir: Path, monkeypatch, named: str | None = None
+) -> None:
+    """Run one case; ``named`` (default: the damaged input's file name) must be in the error."""
     used = []
     line = []
     for a in args:
@@ -305,6 +377,10 @@ def _replay(args: list[str], inputs: dict[str, Path], workdir: Path, monkeypatch
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert res.exit_code == 2, (line, res.exit_code, res.stderr, res.stdout[-500:])
     assert len(lines) == 1 and lines[0].startswith("error: "), (line, res.stderr)
+    damaged = [u for u in used if u.startswith(_DAMAGED)]
+    expected = named or (damaged[0] if damaged else None)
+    if expected:  # refused for the damaged input, not for some other reason
+        assert expected in lines[0], (line, expected, lines[0])
     assert "Traceback" not in res.output
     assert after == before, (line, sorted(set(after) - set(before)))
 
@@ -316,9 +392,9 @@ def test_damaged_input_exit_2_one_line_no_file(name, args, inputs, tmp_path, mon
 
 @pytest.mark.parametrize("args", STORE_CASES, ids=[" ".join(a[:2]) for a in STORE_CASES])
 def test_damaged_store_is_refused_before_any_output(args, inputs, tmp_path, monkeypatch):
-    _replay([*args, "--store", "{badcamp.h5}"], inputs, tmp_path, monkeypatch)
+    _replay([*args, "--store", "{badcamp.h5}"], inputs, tmp_path, monkeypatch, "--store badcamp.h5")
     (tmp_path / "badcamp.h5").unlink()
-    _replay([*args, "--store", "{garbage.h5}"], inputs, tmp_path, monkeypatch)
+    _replay([*args, "--store", "{garbage.h5}"], inputs, tmp_path, monkeypatch, "--store garbage.h5")
 
 
 def test_damaged_message_names_the_last_good_version(inputs, tmp_path, monkeypatch):

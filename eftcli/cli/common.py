@@ -131,7 +131,10 @@ def check_store(store: Path | None) -> None:
     try:
         check_writable(store)
     except EftError as exc:
-        raise type(exc)(f"--store {exc}") from None
+        text = str(exc)
+        raise type(exc)(
+            f"--store {text}" if text.startswith(str(store)) else f"--store {store}: {text}"
+        ) from None
 
 
 def write_result(out: Path | None, result: dict[str, Any], force: bool) -> None:

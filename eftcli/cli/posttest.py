@@ -208,15 +208,9 @@ def _load(params: dict[str, Any]):
 
 
 def _is_campaign(path: Path) -> bool:
-    if path.suffix.lower() not in (".h5", ".hdf5") or not path.is_file():
-        return False
-    import h5py
+    from ..store import is_campaign
 
-    try:
-        with h5py.File(path, "r") as fh:
-            return fh.attrs.get("format") == "eftcli-campaign"
-    except OSError:
-        return False
+    return path.suffix.lower() in (".h5", ".hdf5") and is_campaign(path)
 
 
 def _show_import(rec) -> None:
@@ -257,13 +251,10 @@ def import_test(
     force: bool = FORCE,
 ) -> None:
     """Import a recorded test: map channels (V -> kip, in, in/s), align to the command, remove offsets, store as test/<id>."""
-    from ..errors import InputFileError
     from ..posttest.recorded import store_test
     from .common import command_line
 
-    check_outputs(force, out)
-    if not store.resolve().parent.is_dir():
-        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
+    check_outputs(force, out, store=store)
     _, rec = _load(locals())
     _show_import(rec)
     write_result(out, rec.metadata(), force)

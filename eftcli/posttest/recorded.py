@@ -48,7 +48,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -58,7 +57,7 @@ import numpy as np
 
 from ..data import Provenance, Run, Trace
 from ..errors import ConfigError, FormatError, OptionError
-from ..fileio import check_input, sha256_file
+from ..fileio import check_input, read_toml, sha256_file
 from ..limits import MAX_END_FORCE, OFFSET_AVERAGING_TIME
 from ..results import Result, quantity
 from . import expressions
@@ -339,10 +338,7 @@ def read_test_file(path: str | os.PathLike[str]) -> TestFile:
         Naming the file and key: an unknown table or key, a value of the wrong type.
     """
     p = check_input(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not a valid test file (TOML): {exc}") from None
+    data = read_toml(p)  # a BOM, CR line ends, 4300-digit integers, deep nesting: handled
     unknown = sorted(set(data) - {"test", "channels"})
     if unknown:
         raise ConfigError(f"{p}: unknown table [{unknown[0]}]; tables: test, channels")
