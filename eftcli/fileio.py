@@ -120,6 +120,29 @@ def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise ConfigError(f"{p}: invalid TOML: arrays or tables nested too deeply") from None
 
 
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """Read a JSON input file (a UTF-8 byte-order mark is dropped).
+
+    Raises
+    ------
+    InputFileError
+        If the file is missing or unreadable.
+    FormatError
+        If it is not valid JSON (with the line), holds an integer of more than 4300 digits,
+        or is nested thousands deep.
+    """
+    from .errors import FormatError
+
+    try:
+        return json.loads(read_text(path))
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"{path}: invalid JSON ({exc.msg}, line {exc.lineno})") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise FormatError(f"{path}: invalid JSON ({str(exc)[:100]})") from None
+    except RecursionError:
+        raise FormatError(f"{path}: invalid JSON (nested too deeply)") from None
+
+
 def sha256_file(path: str | os.PathLike[str]) -> str:
     """Return the hexadecimal SHA-256 digest of a file's bytes."""
     h = hashlib.sha256()

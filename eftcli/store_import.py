@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FormatError, OptionError
-from .fileio import check_input, read_text
+from .fileio import check_input, read_json
 from .store import record_result
 
 
@@ -201,14 +201,7 @@ def import_files(
         check_input(p)
         ext = p.suffix.lower()
         if ext == ".json":
-            try:
-                obj = json.loads(read_text(p))
-            except json.JSONDecodeError as exc:
-                raise FormatError(f"{p}: invalid JSON ({exc.msg}, line {exc.lineno})") from None
-            except ValueError as exc:  # e.g. an integer of more than 4300 digits
-                raise FormatError(f"{p}: invalid JSON ({str(exc)[:100]})") from None
-            except RecursionError:
-                raise FormatError(f"{p}: invalid JSON (nested too deeply)") from None
+            obj = read_json(p)
             if not isinstance(obj, dict):
                 raise FormatError(f"{p}: the JSON must be an object {{key: value}}")
             u = obj.pop("units", None)

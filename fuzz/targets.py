@@ -232,7 +232,18 @@ def mutated(target: Target, seeds: list[bytes], seed: int, count: int) -> Iterat
         yield data
 
 
-# -- seeds ---------------------------------------------------------------------------------
+# -- seeds and readers ---------------------------------------------------------------------
+def _reader(module: str, name: str, **kwargs: Any) -> Callable[[Path, Path], Any]:
+    """A target's ``read``: ``module.name(path, **kwargs)``."""
+
+    def read(path: Path, workdir: Path) -> Any:
+        import importlib
+
+        return getattr(importlib.import_module(module), name)(path, **kwargs)
+
+    return read
+
+
 def _csv(header: list[str], rows: Iterable[Iterable[float]]) -> bytes:
     lines = [",".join(header)] + [",".join(f"{v:.6g}" for v in r) for r in rows]
     return ("\n".join(lines) + "\n").encode()
@@ -338,12 +349,6 @@ def _run_numbers(run: Any) -> Iterable[Any]:
     return [run.dt, run.t0, *run.channels.values()]
 
 
-def _read_run(path: Path, workdir: Path) -> Any:
-    from eftcli.runs import read_run
-
-    return read_run(path, drop_nan=True)
-
-
 def _text_specials(seed: bytes) -> list[bytes]:
     """The text failure classes: BOM, CRLF, CR only, a 131,073-character field, 1e308."""
     lines = seed.split(b"\n")
@@ -362,12 +367,22 @@ register(
         "run-csv",
         ".csv",
         _run_csv_seeds,
-        _read_run,
+        _reader("eftcli.runs", "read_run", drop_nan=True),
         _run_numbers,
         specials=lambda: _text_specials(_head(SAMPLE / "sdof-cart" / "free_vibration.csv", 100)),
     )
 )
-register(Target("run-hdf5", ".h5", _run_h5_seeds, _read_run, _run_numbers, True, _run_h5_specials))
+register(
+    Target(
+        "run-hdf5",
+        ".h5",
+        _run_h5_seeds,
+        _reader("eftcli.runs", "read_run", drop_nan=True),
+        _run_numbers,
+        True,
+        _run_h5_specials,
+    )
+)
 
 
 def _read_static(path: Path, workdir: Path) -> Any:
@@ -417,18 +432,12 @@ def _command_specials() -> list[bytes]:
     ]
 
 
-def _read_command(path: Path, workdir: Path) -> Any:
-    from eftcli.force_commands import read_command
-
-    return read_command(path)
-
-
 register(
     Target(
         "command",
         ".txt",
         _command_seeds,
-        _read_command,
+        _reader("eftcli.force_commands", "read_command"),
         lambda tr: [tr.samples, tr.dt],
         specials=_command_specials,
     )
@@ -528,12 +537,6 @@ def _stiffness_specials() -> list[bytes]:
     ]
 
 
-def _read_stiffness(path: Path, workdir: Path) -> Any:
-    from eftcli.identify.springs import read_stiffness_result
-
-    return read_stiffness_result(path)
-
-
 register(
     Target(
         "stiffness-json",
@@ -544,7 +547,7 @@ register(
             ).encode(),
             b'{"stiffness": 8.65, "stiffness_2": null, "precompression": null}',
         ],
-        _read_stiffness,
+        _reader("eftcli.identify.springs", "read_stiffness_result"),
         lambda r: list(r.values()),
         specials=_stiffness_specials,
     )
@@ -692,15 +695,6 @@ register(
 
 
 # -- ground-motion records (eftcli.records) ------------------------------------------------
-def _read_record(units: str | None) -> Callable[[Path, Path], Any]:
-    def read(path: Path, workdir: Path) -> Any:
-        from eftcli.records import read_record
-
-        return read_record(path, units=units)
-
-    return read
-
-
 def _at2_seed(lines: int = 104) -> bytes:
     """The first 100 value lines (500 samples) of the shipped AT2 record, NPTS to match."""
     return _head(SAMPLE / "synthetic_record.at2", lines).replace(
@@ -728,7 +722,7 @@ register(
         "record-at2",
         ".at2",
         lambda w: [_at2_seed()],
-        _read_record(None),
+        _reader("eftcli.records", "read_record"),
         _record_numbers,
         specials=_at2_specials,
     )
@@ -743,7 +737,7 @@ register(
                 + "".join(f"{0.01 * k:.2f},{0.1 * math.sin(0.07 * k):.6f}\n" for k in range(400))
             ).encode()
         ],
-        _read_record("g"),
+        _reader("eftcli.records", "read_record", units="g"),
         _record_numbers,
         specials=lambda: [
             b"time,acceleration\n"

@@ -34,3 +34,17 @@ def thesis() -> str:
 def sdof_system() -> Path:
     """The shipped Table 4.1 system file."""
     return SDOF_SYSTEM
+
+
+#: The ways a text file arrives from other systems: a UTF-8 byte-order mark (Windows
+#: editors), CRLF (Windows) or CR (classic Mac OS) line ends.
+LINE_END_VARIANTS = ("bom", "crlf", "cr")
+
+
+def line_end_variant(data: bytes, variant: str) -> bytes:
+    """``data`` (LF line ends) as one of :data:`LINE_END_VARIANTS`."""
+    return {
+        "bom": b"\xef\xbb\xbf" + data,
+        "crlf": data.replace(b"\n", b"\r\n"),
+        "cr": data.replace(b"\n", b"\r"),
+    }[variant]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import LINE_END_VARIANTS, line_end_variant
 
 from eftcli.config import SCHEMA, from_dict, load_system, readiness
 from eftcli.constants import G
@@ -198,14 +199,9 @@ def test_nesting_thousands_deep_is_an_error_not_a_crash(tmp_path):
             load_system(p)
 
 
-@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+@pytest.mark.parametrize("variant", LINE_END_VARIANTS)
 def test_bom_and_any_line_end_read_the_same(sdof_system, tmp_path, variant):
-    text = sdof_system.read_text()
-    data = {
-        "bom": b"\xef\xbb\xbf" + text.encode(),
-        "crlf": text.replace("\n", "\r\n").encode(),
-        "cr": text.replace("\n", "\r").encode(),
-    }[variant]
+    data = line_end_variant(sdof_system.read_bytes(), variant)
     p = tmp_path / "s.toml"
     p.write_bytes(data)
     assert load_system(p).values == load_system(sdof_system).values

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import LINE_END_VARIANTS, line_end_variant
 
 from eftcli.errors import FormatError, NonFiniteValueError
 from eftcli.flowtable import FlowCurve, check_curve_columns, read_flow_table
@@ -13,17 +14,10 @@ from eftcli.flowtable import FlowCurve, check_curve_columns, read_flow_table
 TABLE = Path(__file__).resolve().parents[1] / "sample_data" / "sdof-cart" / "table_4_2_flow.csv"
 
 
-@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+@pytest.mark.parametrize("variant", LINE_END_VARIANTS)
 def test_bom_and_any_line_end_give_table_4_2(tmp_path, variant):
-    text = TABLE.read_bytes()
     p = tmp_path / "f.csv"
-    p.write_bytes(
-        {
-            "bom": b"\xef\xbb\xbf" + text,
-            "crlf": text.replace(b"\n", b"\r\n"),
-            "cr": text.replace(b"\n", b"\r"),
-        }[variant]
-    )
+    p.write_bytes(line_end_variant(TABLE.read_bytes(), variant))
     curve = read_flow_table(p)
     np.testing.assert_array_equal(curve.flow, FlowCurve.thesis_table_4_2().flow)
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import LINE_END_VARIANTS, line_end_variant
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -305,14 +306,9 @@ def test_reader_refuses_out_of_range_numbers(tmp_path, text, match):
         read_command(p)
 
 
-@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+@pytest.mark.parametrize("variant", LINE_END_VARIANTS)
 def test_reader_takes_a_bom_and_any_line_end(tmp_path, variant):
-    text = _HEAD.format(n=3, dt=0.01) + "0\n1.5\n0\n"
-    data = {
-        "bom": b"\xef\xbb\xbf" + text.encode(),
-        "crlf": text.replace("\n", "\r\n").encode(),
-        "cr": text.replace("\n", "\r").encode(),
-    }[variant]
+    data = line_end_variant((_HEAD.format(n=3, dt=0.01) + "0\n1.5\n0\n").encode(), variant)
     p = tmp_path / "c.txt"
     p.write_bytes(data)
     tr = read_command(p)

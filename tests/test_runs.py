@@ -6,6 +6,7 @@ import hashlib
 
 import numpy as np
 import pytest
+from conftest import LINE_END_VARIANTS, line_end_variant
 
 from eftcli.errors import FormatError, InputFileError, OptionError
 from eftcli.runs import parse_scale, read_run, read_table
@@ -248,17 +249,10 @@ def test_declared_units_must_match_the_analysis_unless_scaled(tmp_path):
 
 
 # -- the validation boundary -------------------------------------------------------------------
-@pytest.mark.parametrize("variant", ["bom", "crlf", "cr"])
+@pytest.mark.parametrize("variant", LINE_END_VARIANTS)
 def test_bom_and_any_line_end(tmp_path, variant):
     p = _uniform(tmp_path / "run.csv")
-    text = p.read_bytes()
-    p.write_bytes(
-        {
-            "bom": b"\xef\xbb\xbf" + text,
-            "crlf": text.replace(b"\n", b"\r\n"),
-            "cr": text.replace(b"\n", b"\r"),
-        }[variant]
-    )
+    p.write_bytes(line_end_variant(p.read_bytes(), variant))
     run = read_run(p)
     assert set(run.channels) == {"displacement", "spool"} and run.npts == 40
 

@@ -122,20 +122,12 @@ def read_stiffness_result(path: Any) -> dict[str, float | None]:
     FormatError
         Naming the file, for invalid JSON or a missing or non-positive ``stiffness``.
     """
-    import json
 
     from ..config import UNIT_RANGES
     from ..errors import quoted
-    from ..fileio import read_text
+    from ..fileio import read_json
 
-    try:
-        data = json.loads(read_text(path))
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    except ValueError as exc:  # e.g. an integer of more than 4300 digits
-        raise FormatError(f"{path}: not valid JSON ({str(exc)[:100]})") from None
-    except RecursionError:
-        raise FormatError(f"{path}: not valid JSON (nested too deeply)") from None
+    data = read_json(path)
     if not isinstance(data, dict):
         raise FormatError(f"{path}: expected the JSON object written by eft identify stiffness")
     out: dict[str, float | None] = {}
