@@ -20,7 +20,7 @@ import numpy as np
 from .data import Provenance
 from .errors import FormatError, OptionError, quoted
 from .fileio import csv_rows, read_text, refuse_non_finite, sha256_file
-from .limits import MAX_FLOW_TABLE_POINTS, max_magnitude
+from .limits import MAX_FLOW_TABLE_POINTS, MIN_FLOW_STEP, MIN_SPOOL_SPACING, max_magnitude
 
 #: Control points of the thesis's flow tables: -1.0, -0.9, ..., 1.0 (21 points).
 CONTROL_POINTS = np.round(np.linspace(-1.0, 1.0, 21), 10)
@@ -98,13 +98,25 @@ class FlowCurve:
             )
         if not (math.isclose(s[0], -1.0, abs_tol=1e-9) and math.isclose(s[-1], 1.0, abs_tol=1e-9)):
             raise FormatError(f"{src}: spool must run from -1 to 1, got {s[0]:g} to {s[-1]:g}")
+        close = np.flatnonzero(np.diff(s) < MIN_SPOOL_SPACING.value * (1 - 1e-9))
+        if close.size:
+            k = int(close[0])
+            raise FormatError(
+                f"{src}: spool points {s[k]:g} and {s[k + 1]:g} are closer than "
+                f"{MIN_SPOOL_SPACING.value:g} ({MIN_SPOOL_SPACING.rule})"
+            )
         dq = np.diff(q)
-        bad = dq < 0 if self.allow_flat else dq <= 0
+        bad = (
+            (dq < 0) | ((dq > 0) & (dq < MIN_FLOW_STEP.value))
+            if self.allow_flat
+            else (dq < MIN_FLOW_STEP.value)
+        )
         if np.any(bad):
             k = int(np.argmax(bad))
             raise FormatError(
                 f"{src}: flow is not strictly increasing between spool {s[k]:g} and {s[k + 1]:g} "
-                f"({q[k]:g} -> {q[k + 1]:g} in^3/s); its inverse would be ambiguous"
+                f"({q[k]:g} -> {q[k + 1]:g} in^3/s; steps of at least {MIN_FLOW_STEP.value:g} "
+                "in^3/s); its inverse would be ambiguous"
             )
         for name, arr in (("spool", s), ("flow", q), ("extrapolated", e)):
             arr.setflags(write=False)

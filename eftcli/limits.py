@@ -278,6 +278,19 @@ MAX_FLOW_TABLE_POINTS = Limit(
     "eftcli (Table A3.1 has 21; Appendix 6 MAXPTS)",
     "a flow table has at most 1001 points",
 )
+#: Closest two spool points of a flow table may be (Table A3.1's are 0.1 apart); closer,
+#: the table's slope - the flow gain the compensation divides by - loses its meaning.
+MIN_SPOOL_SPACING = Limit(
+    0.001,
+    "-",
+    "eftcli (Table A3.1: points 0.1 apart)",
+    "flow-table spool points at least 0.001 apart",
+)
+#: Smallest flow step between neighbouring points of a strictly increasing flow table (the
+#: inverse of Section 5.5.2 divides by it).
+MIN_FLOW_STEP = Limit(
+    0.001, "in^3/s", "eftcli (Section 5.5.2)", "flow-table flows at least 0.001 in^3/s apart"
+)
 #: Largest |value| of a measured channel, by the project unit it is in: a thousand times
 #: what any EFT lab measures, so a value beyond it is a unit mistake or a damaged file.
 MAX_MAGNITUDE: dict[str, float] = {
@@ -373,7 +386,9 @@ __all__ = [
     "MAX_MAGNITUDE_OTHER",
     "MAX_SAMPLES",
     "MAX_TIME",
+    "MIN_FLOW_STEP",
     "MIN_FREE_VIBRATION_CYCLES",
+    "MIN_SPOOL_SPACING",
     "TIME_STEP",
     "max_magnitude",
     "COMMAND_FACTOR_TOLERANCE",

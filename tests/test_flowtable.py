@@ -48,3 +48,16 @@ def test_the_writer_check_refuses_non_finite_columns():
     check_curve_columns(np.array([-1.0, 0.0, 1.0]), np.array([-5.0, 0.0, 5.0]), "t")
     with pytest.raises(NonFiniteValueError, match="flow column"):
         check_curve_columns(np.array([-1.0, 0.0, 1.0]), np.array([-5.0, np.nan, 5.0]), "t")
+
+
+def test_points_too_close_for_a_slope_are_refused():
+    """Found by make fuzz: spool 0 then 5e-324 made the initial flow gain infinite."""
+    s = np.array([-1.0, -0.5, 0.0, 5e-324, 0.5, 1.0])
+    q = np.array([-500.0, -300.0, 0.0, 100.0, 300.0, 500.0])
+    with pytest.raises(FormatError, match=r"spool points 0 and 4.94066e-324 are closer than 0.001"):
+        FlowCurve(s, q)
+    s = np.linspace(-1.0, 1.0, 5)
+    with pytest.raises(FormatError, match=r"not strictly increasing .* steps of at least 0.001"):
+        FlowCurve(s, np.array([-500.0, -1e-9, 0.0, 300.0, 500.0]))
+    curve = FlowCurve(s, np.array([-500.0, -1.0, 0.0, 300.0, 500.0]))
+    assert curve.initial_gain() == pytest.approx((1.0 / 0.5 + 300.0 / 0.5) / 2)
