@@ -55,8 +55,9 @@ refused at once (the library can loop for ever on such a file) with the error
 ``damaged campaign file ...: last good version <step>/vNNN``, found by a scan of the file
 in a child process with a time limit (:mod:`eftcli.bounded`).  ``eft store check`` runs
 that scan and verifies each version's own ``content_sha256``; ``eft store repair`` copies
-every readable version to a new file.  Files of the first format (without the checksum)
-are read after the same bounded scan, and gain the checksum with their next version.
+every readable version to a new file.  Files of the first format (without the checksum) are
+read by the same bounded scan and rebuilt, sealed, in memory; they gain the checksum on disk
+with their next version.
 """
 
 from __future__ import annotations
@@ -468,6 +469,10 @@ _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 MAX_CAMPAIGN_BYTES = 1 << 30
 
 
+def _checksum_block(sha256: str, size: int) -> bytes:
+    return (_MAGIC + f"sha256 {sha256}\nbytes {size}\n".encode()).ljust(USERBLOCK, b"\0")
+
+
 def _seal(path: Path) -> None:
     """Write the checksum block of a finished campaign file: SHA-256 and size of the rest."""
     h = hashlib.sha256()
@@ -477,11 +482,16 @@ def _seal(path: Path) -> None:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
             size += len(chunk)
-    block = _MAGIC + f"sha256 {h.hexdigest()}\nbytes {size}\n".encode()
     with open(path, "r+b") as fh:
-        fh.write(block.ljust(USERBLOCK, b"\0"))
+        fh.write(_checksum_block(h.hexdigest(), size))
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def seal_bytes(data: bytes) -> bytes:
+    """``data`` (a campaign file with the user block) with its checksum block written."""
+    rest = data[USERBLOCK:]
+    return _checksum_block(hashlib.sha256(rest).hexdigest(), len(rest)) + rest
 
 
 def _integrity(data: bytes) -> tuple[str, str]:
@@ -525,7 +535,8 @@ def _h5_from_bytes(data: bytes):  # -> h5py.File
 
 
 def _campaign(store: str | os.PathLike[str]) -> tuple[Path, bytes]:
-    """The bytes of a campaign file that is safe to parse in-process.
+    """The bytes of a campaign file that is safe to parse in-process: the checked bytes of
+    a sealed file, or those of a sealed rebuild of a file of the first format.
 
     Raises
     ------
@@ -535,7 +546,7 @@ def _campaign(store: str | os.PathLike[str]) -> tuple[Path, bytes]:
     FormatError
         When the file is not an HDF5 campaign file.
     """
-    from .store_integrity import damaged_error, probe_legacy
+    from .store_integrity import damaged_error, upgrade_legacy
 
     p = check_input(store)
     data = _read_bytes(p)
@@ -545,8 +556,8 @@ def _campaign(store: str | os.PathLike[str]) -> tuple[Path, bytes]:
     if state == "foreign":
         what = "an empty file" if not data else "not an HDF5 file"
         raise FormatError(f"{p}: not an HDF5 campaign file ({what})")
-    if state == "legacy":
-        probe_legacy(p, data)
+    if state == "legacy":  # never parsed here: rebuilt, sealed, from the bounded scan
+        data = upgrade_legacy(p, data)
     return p, data
 
 
@@ -687,24 +698,14 @@ def _remove_stale_copies(dest: Path) -> None:
 
 
 def _start_copy(dest: Path, tmp: Path) -> str:
-    """Put the current campaign (if any) into ``tmp``; return the h5py mode to continue in."""
-    import h5py
+    """Put the current campaign (if any) into ``tmp``; return the h5py mode to continue in.
 
+    A file of the first format is copied as its sealed rebuild (:func:`_campaign`), so it
+    gains the checksum with this version."""
     if not dest.exists():
         return "w"
     _, data = _campaign(dest)
-    if _integrity(data)[0] == "sealed":
-        tmp.write_bytes(data)
-        return "r+"
-    # A file of the first format: copied object by object into one with the checksum block.
-    with _h5_from_bytes(data) as src, h5py.File(tmp, "w", userblock_size=USERBLOCK) as out:
-        if src.attrs.get("format") != FORMAT:
-            raise FormatError(f"{dest}: not an eftcli campaign file (no format={FORMAT!r})")
-        for k, v in src.attrs.items():
-            out.attrs[k] = v
-        out.attrs["format_version"] = FORMAT_VERSION
-        if "steps" in src:
-            src.copy(src["steps"], out, name="steps")
+    tmp.write_bytes(data)
     return "r+"
 
 

@@ -13,7 +13,9 @@ past it (at most :data:`MAX_STALLS` times).  Each version is then
 * ``unreadable`` - the library fails, hangs or crashes on it.
 
 The first two are *good*: :func:`repair_campaign` copies them (with their step, number,
-time, command line and provenance) to a new, sealed file.
+time, command line and provenance) to a new, sealed file.  A file of the first format is
+never parsed in-process either: :func:`upgrade_legacy` rebuilds it, from what the scan
+read, as the bytes of a sealed file, and the reader parses those.
 """
 
 from __future__ import annotations
@@ -303,30 +305,6 @@ def damaged_error(path: Path, data: bytes, why: str) -> DamagedFileError:
     )
 
 
-def probe_legacy(path: Path, data: bytes) -> None:
-    """Let a campaign file of the first format (no checksum) be parsed in-process only when
-    the bounded scan reads all of it.
-
-    Raises
-    ------
-    FormatError
-        When it is an HDF5 file but not a campaign file.
-    DamagedFileError
-        When a part of it does not read.
-    """
-    found = scan(path, data, stalls=0)
-    if found.foreign:
-        raise FormatError(f"{path}: not an eftcli campaign file (no format='eftcli-campaign')")
-    bad = [v for v in _checked(found) if not v.good]
-    if found.complete and not bad:
-        return
-    why = bad[0].detail or bad[0].state if bad else found.problem
-    raise DamagedFileError(
-        f"damaged campaign file {path}: {_summary(path, found)}; {why}; "
-        "eft store repair copies the good versions to a new file"
-    )
-
-
 def check_campaign(store: str | os.PathLike[str]) -> CampaignCheck:
     """Verify a campaign file: its checksum, and that every version reads and matches its
     own ``content_sha256`` (``eft store check``).
@@ -374,6 +352,72 @@ class RepairResult:
     complete: bool
 
 
+def _write_good(f: Any, found: _Scan, good: list[VersionCheck]) -> None:
+    """Write the ``good`` versions of a scan, with their provenance, into the new campaign
+    file ``f`` (h5py, with the checksum block): each keeps its step, number, status, note,
+    time, command line, tool version, values, units, inputs, outputs and tables; each step's
+    current version is the one that was current, or its highest good version."""
+    from .store import FORMAT, FORMAT_VERSION, _write_version, utc_now
+
+    f.attrs["format"] = FORMAT
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["created_utc"] = found.root.get("created_utc", utc_now())
+    f.attrs["tool_version"] = found.root.get("tool_version", "")
+    for c in sorted(good, key=_recorded):  # in the order they were recorded
+        v = found.data[(c.step, f"v{c.version:03d}")]
+        attrs = {
+            "status": v.status,
+            "note": v.note,
+            "created_utc": v.created_utc,
+            "command_line": v.command_line,
+            "tool_version": v.tool_version,
+            "workdir": v.workdir,
+            **({"sequence": c.sequence} if c.sequence else {}),
+        }
+        _write_version(
+            f, c.step, c.version, attrs, v.result, v.units, v.inputs, v.outputs, v.tables, False
+        )
+    for step in sorted({c.step for c in good}):
+        numbers = [c.version for c in good if c.step == step]
+        was = found.currents.get(step, "")
+        current = was if was in {f"v{n:03d}" for n in numbers} else f"v{max(numbers):03d}"
+        f["steps/" + step].attrs["current"] = current
+
+
+def upgrade_legacy(path: Path, data: bytes) -> bytes:
+    """The bytes of a sealed campaign file holding everything of a file of the first format
+    (no checksum), read by the bounded scan: the caller parses these, never the old bytes.
+
+    Raises
+    ------
+    FormatError
+        When it is an HDF5 file but not a campaign file.
+    DamagedFileError
+        When a part of it does not read (the message names the last good version).
+    """
+    import io
+
+    import h5py
+
+    from .store import USERBLOCK, seal_bytes
+
+    found = scan(path, data, full=True, stalls=0)
+    if found.foreign:
+        raise FormatError(f"{path}: not an eftcli campaign file (no format='eftcli-campaign')")
+    checks = _checked(found)
+    bad = [v for v in checks if not v.good]
+    if not found.complete or bad:
+        why = (bad[0].detail or bad[0].state) if bad else found.problem
+        raise DamagedFileError(
+            f"damaged campaign file {path}: {_summary(path, found)}; {why}; "
+            "eft store repair copies the good versions to a new file"
+        )
+    buf = io.BytesIO()
+    with h5py.File(buf, "w", userblock_size=USERBLOCK, track_order=True) as f:
+        _write_good(f, found, list(checks))
+    return seal_bytes(buf.getvalue())
+
+
 def repair_campaign(
     store: str | os.PathLike[str], out: str | os.PathLike[str], overwrite: bool = False
 ) -> RepairResult:
@@ -395,15 +439,7 @@ def repair_campaign(
     import h5py
 
     from .fileio import atomic_path, check_input, check_output
-    from .store import (
-        FORMAT,
-        FORMAT_VERSION,
-        USERBLOCK,
-        _read_bytes,
-        _seal,
-        _write_version,
-        utc_now,
-    )
+    from .store import USERBLOCK, _read_bytes, _seal, utc_now
 
     p = check_input(store)
     dest = check_output(out, overwrite)
@@ -419,40 +455,9 @@ def repair_campaign(
         raise FormatError(f"{p}: no version is readable; nothing to copy")
     with atomic_path(dest, overwrite) as tmp:
         with h5py.File(tmp, "w", userblock_size=USERBLOCK, track_order=True) as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["created_utc"] = found.root.get("created_utc", utc_now())
-            f.attrs["tool_version"] = found.root.get("tool_version", "")
+            _write_good(f, found, good)
             f.attrs["repaired_from"] = str(p)
             f.attrs["repaired_utc"] = utc_now()
-            for c in sorted(good, key=_recorded):  # in the order they were recorded
-                v = found.data[(c.step, f"v{c.version:03d}")]
-                attrs = {
-                    "status": v.status,
-                    "note": v.note,
-                    "created_utc": v.created_utc,
-                    "command_line": v.command_line,
-                    "tool_version": v.tool_version,
-                    "workdir": v.workdir,
-                    **({"sequence": c.sequence} if c.sequence else {}),
-                }
-                _write_version(
-                    f,
-                    c.step,
-                    c.version,
-                    attrs,
-                    v.result,
-                    v.units,
-                    v.inputs,
-                    v.outputs,
-                    v.tables,
-                    current=False,
-                )
-            for step in sorted({c.step for c in good}):
-                numbers = [c.version for c in good if c.step == step]
-                was = found.currents.get(step, "")
-                current = was if was in {f"v{n:03d}" for n in numbers} else f"v{max(numbers):03d}"
-                f["steps/" + step].attrs["current"] = current
         _seal(tmp)
     return RepairResult(
         str(dest), tuple(good), tuple(v for v in checks if not v.good), found.complete
@@ -465,4 +470,5 @@ __all__ = [
     "VersionCheck",
     "check_campaign",
     "repair_campaign",
+    "upgrade_legacy",
 ]
