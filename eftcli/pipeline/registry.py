@@ -38,11 +38,14 @@ from typing import Any
 from ..config import SystemRecord
 from ..design.compensation import CompensationDesign
 from ..design.flowtest import FlowTestPlan
+from ..design.gonogo import GoNoGo
 from ..design.stability import GainDesign
 from ..errors import OptionError
+from ..force_commands import CommandFile
 from ..identify.flow import FlowResult
 from ..identify.structure import DampingResult, StiffnessResult
 from ..identify.valve import ValveResult
+from ..simulate.results import SimulationSummary
 
 
 # -- sources of argument values -----------------------------------------------------------
@@ -54,6 +57,11 @@ class System:
 @dataclass(frozen=True)
 class Store:
     """The pipeline's campaign file (``<build>/campaign.h5``)."""
+
+
+@dataclass(frozen=True)
+class PipelineFile:
+    """The pipeline file itself (an input of the step: its ``[campaign]`` table)."""
 
 
 @dataclass(frozen=True)
@@ -96,9 +104,10 @@ class _Options:
 
 SYSTEM = System()
 STORE = Store()
+PIPELINE_FILE = PipelineFile()
 OPTIONS = _Options()
 
-Token = str | System | Store | Runs | Out | Output | Entry | _Options
+Token = str | System | Store | PipelineFile | Runs | Out | Output | Entry | _Options
 
 
 @dataclass(frozen=True)
@@ -357,7 +366,8 @@ _COMMAND_STEP = {
     "target": "commands",
     "options": "commands.{item}",
     "each": "commands",
-    "record": Import((Out("commands/{item}.txt"),)),
+    "record": Import((Out("commands/{item}.txt"), Out("commands/{item}.png"))),
+    "result": CommandFile,
 }
 register(
     Step(
@@ -397,6 +407,7 @@ register(
         ),
         options="check",
         each="commands",
+        result=GoNoGo,
     )
 )
 register(
@@ -476,7 +487,12 @@ register(
         options="rehearse",
         each="commands",
         after=("check/{item}",),
-        record=Import((Out("rehearse/{item}.h5"),), max_rows=20000, units=_rehearsal_units),
+        record=Import(
+            (Out("rehearse/{item}.h5"), Out("rehearse/{item}.png")),
+            max_rows=20000,
+            units=_rehearsal_units,
+        ),
+        result=SimulationSummary,
     )
 )
 register(
@@ -485,7 +501,7 @@ register(
         target="report",
         title="Test log: the campaign report",
         command=("report",),
-        args=(STORE, OPTIONS, "--out", Out("report.html"), "--force"),
+        args=(STORE, "--log", PIPELINE_FILE, OPTIONS, "--out", Out("report.html"), "--force"),
         options="report",
         after=("*",),
         recorded=False,
@@ -497,6 +513,7 @@ __all__ = [
     "COMMAND_FILE",
     "FLOW_TABLE",
     "OPTIONS",
+    "PIPELINE_FILE",
     "STEPS",
     "STORE",
     "SYSTEM",
@@ -504,6 +521,7 @@ __all__ = [
     "Import",
     "Out",
     "Output",
+    "PipelineFile",
     "Runs",
     "Step",
     "find",
