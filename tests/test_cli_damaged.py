@@ -92,264 +92,94 @@ def short_time_limits(monkeypatch):
     monkeypatch.setattr(integrity, "QUICK_SCAN_S", 0.5)
 
 
-#: (case name, command line, inputs it reads; "{x}" is replaced by the input's file name).
+#: (case name, command line); "{x}" stands for the input file x, copied into the directory.
 CASES = [
-    ("config: 400-digit weight", ["config", "check", "{bad.toml}"]),
+    ("config: 400-digit weight", "config check {bad.toml}"),
     (
         "make-command: bad system",
-        ["make-command", "{record.at2}", "-c", "{bad.toml}", "--out", "o.txt", "--plot", "o.png"],
+        "make-command {record.at2} -c {bad.toml} --out o.txt --plot o.png",
     ),
-    (
-        "make-sweep: plot exists",
-        ["make-sweep", "--amplitude", "1", "--out", "o.txt", "--plot", "{existing.png}"],
-    ),
-    ("show: N = 1e20", ["show", "{badcmd.txt}", "--plot", "o.png"]),
+    ("make-sweep: plot exists", "make-sweep --amplitude 1 --out o.txt --plot {existing.png}"),
+    ("show: N = 1e20", "show {badcmd.txt} --plot o.png"),
     (
         "identify valve: long field",
-        [
-            "identify",
-            "valve",
-            "{badrun.csv}",
-            "--out",
-            "o.json",
-            "--plot",
-            "o.png",
-            "--store",
-            "c.h5",
-        ],
+        "identify valve {badrun.csv} --out o.json --plot o.png --store c.h5",
     ),
-    ("identify valve: HDF5 rate=0", ["identify", "valve", "{badrun.h5}", "--out", "o.json"]),
+    ("identify valve: HDF5 rate=0", "identify valve {badrun.h5} --out o.json"),
     (
         "identify flow: long field",
-        [
-            "identify",
-            "flow",
-            "{badrun.csv}",
-            "--area",
-            "12.73",
-            "--out",
-            "o.csv",
-            "--store",
-            "c.h5",
-        ],
+        "identify flow {badrun.csv} --area 12.73 --out o.csv --store c.h5",
     ),
     (
         "identify stiffness: 1e308",
-        [
-            "identify",
-            "stiffness",
-            "{badstatic.csv}",
-            "--out",
-            "o.json",
-            "--plot",
-            "o.png",
-            "--store",
-            "c.h5",
-        ],
+        "identify stiffness {badstatic.csv} --out o.json --plot o.png --store c.h5",
     ),
     (
         "identify damping: huge k",
-        [
-            "identify",
-            "damping",
-            "{fv.csv}",
-            "--weight",
-            "15.5",
-            "--stiffness-from",
-            "{badk.json}",
-            "--out",
-            "o.json",
-        ],
+        "identify damping {fv.csv} --weight 15.5 --stiffness-from {badk.json} --out o.json",
     ),
     (
         "identify damping: 0.6 s run",
-        [
-            "identify",
-            "damping",
-            "{badfv.csv}",
-            "--weight",
-            "15.5",
-            "--stiffness",
-            "3.96",
-            "--out",
-            "o.json",
-            "--plot",
-            "o.png",
-            "--store",
-            "c.h5",
-        ],
+        "identify damping {badfv.csv} --weight 15.5 --stiffness 3.96 --out o.json --plot o.png --store c.h5",
     ),
-    (
-        "design gain: bad system",
-        [
-            "design",
-            "gain",
-            "-c",
-            "{bad.toml}",
-            "--out",
-            "o.json",
-            "--plot",
-            "o.png",
-            "--store",
-            "c.h5",
-        ],
-    ),
-    (
-        "design compensation: p_gain 0",
-        ["design", "compensation", "-c", "{p0.toml}", "--out", "o.json"],
-    ),
-    (
-        "design flow-test: bad system",
-        ["design", "flow-test", "-c", "{bad.toml}", "--out", "o.json"],
-    ),
-    (
-        "check: N = 1e20",
-        ["check", "{badcmd.txt}", "-c", "{system.toml}", "--out", "o.json", "--store", "c.h5"],
-    ),
-    (
-        "check: bad flow table",
-        ["check", "{cmd.txt}", "-c", "{system.toml}", "--flow", "{badflow.csv}", "--out", "o.json"],
-    ),
-    (
-        "export header: bad flow table",
-        ["export", "header", "{badflow.csv}", "-c", "{system.toml}", "--out", "o.h"],
-    ),
-    (
-        "export header: p_gain 0",
-        ["export", "header", "{flow.csv}", "-c", "{p0.toml}", "--out", "o.h"],
-    ),
+    ("design gain: bad system", "design gain -c {bad.toml} --out o.json --plot o.png --store c.h5"),
+    ("design compensation: p_gain 0", "design compensation -c {p0.toml} --out o.json"),
+    ("design flow-test: bad system", "design flow-test -c {bad.toml} --out o.json"),
+    ("check: N = 1e20", "check {badcmd.txt} -c {system.toml} --out o.json --store c.h5"),
+    ("check: bad flow table", "check {cmd.txt} -c {system.toml} --flow {badflow.csv} --out o.json"),
+    ("export header: bad flow table", "export header {badflow.csv} -c {system.toml} --out o.h"),
+    ("export header: p_gain 0", "export header {flow.csv} -c {p0.toml} --out o.h"),
     (
         "export compensator: bad flow",
-        [
-            "export",
-            "compensator",
-            "-c",
-            "{system.toml}",
-            "--flow",
-            "{badflow.csv}",
-            "--out-dir",
-            ".",
-        ],
+        "export compensator -c {system.toml} --flow {badflow.csv} --out-dir .",
     ),
-    (
-        "simulate: N = 1e20",
-        ["simulate", "{badcmd.txt}", "-c", "{system.toml}", "--out", "o.h5", "--plot", "o.png"],
-    ),
-    (
-        "synth: bad system",
-        ["synth", "free-vibration", "-c", "{bad.toml}", "--offset", "0.5", "--out", "o.csv"],
-    ),
-    ("store ls: damaged", ["store", "ls", "{badcamp.h5}"]),
-    ("store show: damaged", ["store", "show", "{badcamp.h5}", "step0"]),
-    ("store export: damaged", ["store", "export", "{badcamp.h5}", "step0/t", "--out", "o.csv"]),
-    ("store add: damaged", ["store", "add", "{badcamp.h5}", "x", "--set", "k=1"]),
-    ("store add: not a campaign", ["store", "add", "{garbage.h5}", "x", "--set", "k=1"]),
-    ("store add: 2^64", ["store", "add", "c.h5", "x", "--set", "k=18446744073709551617"]),
-    ("store add: slash step", ["store", "add", "c.h5", "a/../b", "--set", "k=1"]),
-    ("store check: damaged", ["store", "check", "{badcamp.h5}"]),
-    ("store repair: garbage", ["store", "repair", "{garbage.h5}", "--out", "new.h5"]),
-    ("report: damaged", ["report", "{badcamp.h5}", "--out", "r.html"]),
-    ("screen: bad system", ["screen", "{record.at2}", "-c", "{bad.toml}", "--out", "o.csv"]),
+    ("simulate: N = 1e20", "simulate {badcmd.txt} -c {system.toml} --out o.h5 --plot o.png"),
+    ("synth: bad system", "synth free-vibration -c {bad.toml} --offset 0.5 --out o.csv"),
+    ("store ls: damaged", "store ls {badcamp.h5}"),
+    ("store show: damaged", "store show {badcamp.h5} step0"),
+    ("store export: damaged", "store export {badcamp.h5} step0/t --out o.csv"),
+    ("store add: damaged", "store add {badcamp.h5} x --set k=1"),
+    ("store add: not a campaign", "store add {garbage.h5} x --set k=1"),
+    ("store add: 2^64", "store add c.h5 x --set k=18446744073709551617"),
+    ("store add: slash step", "store add c.h5 a/../b --set k=1"),
+    ("store check: damaged", "store check {badcamp.h5}"),
+    ("store repair: garbage", "store repair {garbage.h5} --out new.h5"),
+    ("report: damaged", "report {badcamp.h5} --out r.html"),
+    ("screen: bad system", "screen {record.at2} -c {bad.toml} --out o.csv"),
     (
         "test import: long field",
-        [
-            "test",
-            "import",
-            "{badrun.csv}",
-            "--command",
-            "{cmd.txt}",
-            "-c",
-            "{system.toml}",
-            "--store",
-            "c.h5",
-            "--out",
-            "o.json",
-        ],
+        "test import {badrun.csv} --command {cmd.txt} -c {system.toml} --store c.h5 --out o.json",
     ),
     (
         "evaluate: long field",
-        [
-            "evaluate",
-            "{badrun.csv}",
-            "--command",
-            "{cmd.txt}",
-            "-c",
-            "{system.toml}",
-            "--out",
-            "o.json",
-        ],
+        "evaluate {badrun.csv} --command {cmd.txt} -c {system.toml} --out o.json",
     ),
     (
         "diagnose: long field",
-        [
-            "diagnose",
-            "{badrun.csv}",
-            "--command",
-            "{cmd.txt}",
-            "-c",
-            "{system.toml}",
-            "--out",
-            "o.json",
-        ],
+        "diagnose {badrun.csv} --command {cmd.txt} -c {system.toml} --out o.json",
     ),
-    (
-        "actuator-effect: long field",
-        ["actuator-effect", "{badrun.csv}", "-c", "{system.toml}", "--out", "o.json"],
-    ),
-    (
-        "compare: long field",
-        ["compare", "{badrun.csv}", "{badrun.csv}", "-c", "{system.toml}", "--out", "o.json"],
-    ),
+    ("actuator-effect: long field", "actuator-effect {badrun.csv} -c {system.toml} --out o.json"),
+    ("compare: long field", "compare {badrun.csv} {badrun.csv} -c {system.toml} --out o.json"),
 ]
 
 #: Commands with --store, healthy inputs, and the damaged campaign file.
 STORE_CASES = [
-    ["identify", "valve", "{valve.csv}", "--out", "o.json", "--plot", "o.png"],
-    [
-        "identify",
-        "flow",
-        "{valve.csv}",
-        "--area",
-        "12.73",
-        "--displacement",
-        "valve_command",
-        "--out",
-        "o.csv",
-    ],
-    ["identify", "stiffness", "{static.csv}", "--out", "o.json", "--plot", "o.png"],
-    [
-        "identify",
-        "damping",
-        "{fv.csv}",
-        "--weight",
-        "15.5",
-        "--stiffness",
-        "3.96",
-        "--out",
-        "o.json",
-    ],
-    ["design", "gain", "-c", "{system.toml}", "--out", "o.json", "--plot", "o.png"],
-    ["design", "flow-test", "-c", "{system.toml}", "--out", "o.json"],
-    ["design", "compensation", "-c", "{system.toml}", "--out", "o.json"],
-    ["check", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.json"],
-    ["export", "header", "{flow.csv}", "-c", "{system.toml}", "--out", "o.h"],
-    ["export", "compensator", "-c", "{system.toml}", "--out-dir", "."],
-    ["simulate", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.h5", "--plot", "o.png"],
-    ["config", "check", "{system.toml}"],
-    [
-        "test",
-        "import",
-        "{valve.csv}",
-        "--command",
-        "{cmd.txt}",
-        "-c",
-        "{system.toml}",
-        "--out",
-        "o.json",
-    ],
-    ["evaluate", "{valve.csv}", "--command", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.json"],
-    ["diagnose", "{valve.csv}", "--command", "{cmd.txt}", "-c", "{system.toml}", "--out", "o.json"],
-    ["actuator-effect", "{valve.csv}", "-c", "{system.toml}", "--out", "o.json"],
+    "identify valve {valve.csv} --out o.json --plot o.png",
+    "identify flow {valve.csv} --area 12.73 --displacement valve_command --out o.csv",
+    "identify stiffness {static.csv} --out o.json --plot o.png",
+    "identify damping {fv.csv} --weight 15.5 --stiffness 3.96 --out o.json",
+    "design gain -c {system.toml} --out o.json --plot o.png",
+    "design flow-test -c {system.toml} --out o.json",
+    "design compensation -c {system.toml} --out o.json",
+    "check {cmd.txt} -c {system.toml} --out o.json",
+    "export header {flow.csv} -c {system.toml} --out o.h",
+    "export compensator -c {system.toml} --out-dir .",
+    "simulate {cmd.txt} -c {system.toml} --out o.h5 --plot o.png",
+    "config check {system.toml}",
+    "test import {valve.csv} --command {cmd.txt} -c {system.toml} --out o.json",
+    "evaluate {valve.csv} --command {cmd.txt} -c {system.toml} --out o.json",
+    "diagnose {valve.csv} --command {cmd.txt} -c {system.toml} --out o.json",
+    "actuator-effect {valve.csv} -c {system.toml} --out o.json",
 ]
 
 
@@ -357,12 +187,12 @@ _DAMAGED = ("bad", "garbage", "existing", "p0")
 
 
 def _replay(
-    args: list[str], inputs: dict[str, Path], workdir: Path, monkeypatch, named: str | None = None
+    args: str, inputs: dict[str, Path], workdir: Path, monkeypatch, named: str | None = None
 ) -> None:
     """Run one case; ``named`` (default: the damaged input's file name) must be in the error."""
     used = []
     line = []
-    for a in args:
+    for a in args.split():
         if a.startswith("{") and a.endswith("}"):
             src = inputs[a[1:-1]]
             shutil.copy(src, workdir / src.name)
@@ -390,11 +220,11 @@ def test_damaged_input_exit_2_one_line_no_file(name, args, inputs, tmp_path, mon
     _replay(args, inputs, tmp_path, monkeypatch)
 
 
-@pytest.mark.parametrize("args", STORE_CASES, ids=[" ".join(a[:2]) for a in STORE_CASES])
+@pytest.mark.parametrize("args", STORE_CASES, ids=[" ".join(a.split()[:2]) for a in STORE_CASES])
 def test_damaged_store_is_refused_before_any_output(args, inputs, tmp_path, monkeypatch):
-    _replay([*args, "--store", "{badcamp.h5}"], inputs, tmp_path, monkeypatch, "--store badcamp.h5")
+    _replay(f"{args} --store {{badcamp.h5}}", inputs, tmp_path, monkeypatch, "--store badcamp.h5")
     (tmp_path / "badcamp.h5").unlink()
-    _replay([*args, "--store", "{garbage.h5}"], inputs, tmp_path, monkeypatch, "--store garbage.h5")
+    _replay(f"{args} --store {{garbage.h5}}", inputs, tmp_path, monkeypatch, "--store garbage.h5")
 
 
 def test_damaged_message_names_the_last_good_version(inputs, tmp_path, monkeypatch):
