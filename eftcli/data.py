@@ -147,6 +147,39 @@ class Run:
 
     def __post_init__(self) -> None:
         frozen = {k: _frozen(v) for k, v in self.channels.items()}
+        self._set_channels(frozen)
+
+    @classmethod
+    def adopt(
+        cls,
+        channels: Mapping[str, np.ndarray],
+        dt: float,
+        units: Mapping[str, str],
+        provenance: Provenance | None = None,
+        t0: float = 0.0,
+    ) -> Run:
+        """A run over float64 arrays that the caller hands over: made read-only, not copied.
+
+        For producers of large runs (the simulator's output rows): the caller keeps no
+        writable reference to the arrays or to the buffer they view, so the samples stay as
+        immutable as a copied run's while the memory is paid once.  Other inputs are copied
+        as :class:`Run` does.
+        """
+        owned = {}
+        for name, v in channels.items():
+            if not (isinstance(v, np.ndarray) and v.dtype == np.float64 and v.ndim == 1):
+                v = _frozen(v)
+            v.setflags(write=False)
+            owned[name] = v
+        run = object.__new__(cls)
+        object.__setattr__(run, "dt", dt)
+        object.__setattr__(run, "provenance", provenance or Provenance("memory"))
+        object.__setattr__(run, "t0", t0)
+        object.__setattr__(run, "units", units)
+        run._set_channels(owned)
+        return run
+
+    def _set_channels(self, frozen: dict[str, np.ndarray]) -> None:
         lengths = {v.size for v in frozen.values()}
         if len(lengths) > 1:
             raise OptionError(f"channels of a run must have equal length, got {sorted(lengths)}")

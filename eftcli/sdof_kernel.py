@@ -29,9 +29,9 @@ and the two integrators built on them:
 The helpers are compiled functions without Python wrappers (``no_cpython_wrapper``), meant
 to be imported into other compiled kernels (``from eftcli.sdof_kernel import spring_trial``);
 numba inlines nothing across modules but links the machine code, so a kernel elsewhere pays
-no call from Python.  Caveat of numba's cache: a cached kernel in another file is not
-recompiled when this file changes (numba checks only the caller's own source); clear that
-module's cache (its ``__pycache__/*.nbi``) after editing a helper here.
+no call from Python.  numba's cache checks only a kernel's own file, so a module whose cached
+kernels call these helpers keys its cache on this file too
+(:func:`eftcli.numba_cache.key_on_sources`, as :mod:`eftcli.simulate.kernel` does).
 
 This module imports numba at its top: it is imported only inside the functions that
 integrate (``eft --help`` never loads it).  Units: kip, in, s; mass kip*s^2/in.

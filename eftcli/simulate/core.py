@@ -417,29 +417,39 @@ def simulate(
             )
         out_every = int(round(m))
     rng = np.random.default_rng(seed)
-    dsp_noise = np.zeros((nper + 1, 3))
-    if compensation != "none":
-        f0, v0, s0 = noise.offsets
+    # the DSP's input noise: one row per sample, or one row for all (offsets only, or no
+    # noise at all; with any sensor noise the draws are made as always, so that a seed gives
+    # the same channel noise whatever else is noisy)
+    f0, v0, s0 = noise.offsets
+    rms = (noise.force, noise.displacement, noise.velocity, noise.spool)
+    noisy = compensation != "none" and any(v > 0 for v in rms)
+    dsp_noise = np.array([[f0, v0, s0]], dtype=float)
+    if noisy:
+        dsp_noise = np.empty((nper + 1, 3))
         dsp_noise[:, 0] = f0 + noise.force * rng.standard_normal(nper + 1)
         dsp_noise[:, 1] = v0 + noise.velocity * rng.standard_normal(nper + 1)
         dsp_noise[:, 2] = s0 + noise.spool * rng.standard_normal(nper + 1)
+    elif compensation == "none":
+        dsp_noise[:] = 0.0
     y0 = np.zeros(5)
     y0[0] = float(initial_displacement)
     if initial_force:
         if not math.isfinite(initial_force) or control != "force":
             raise OptionError("an initial force disturbance needs force control and a finite value")
         y0[2] = float(initial_force) / plant.area
+    prm = plant.packed()
+    fs, fq = np.array(plant.flow_spool), np.array(plant.flow_flow)
+    dpk = dsp.packed()
+    cfs, cfq = dsp.curve()
 
     def run_at(nsub_: int, every: int) -> tuple[np.ndarray, int]:
         n_out = (nper * nsub_) // every + 1
-        out = np.zeros((n_out, len(_COLUMNS)))
-        fs, fq = np.array(plant.flow_spool), np.array(plant.flow_flow)
-        cfs, cfq = dsp.curve()
+        out = np.empty((len(_COLUMNS), n_out))
         status, nsat, got = kernel.simulate_kernel(
-            plant.packed(),
+            prm,
             fs,
             fq,
-            dsp.packed(),
+            dpk,
             cfs,
             cfq,
             samples,
@@ -449,7 +459,6 @@ def simulate(
             nper,
             every,
             y0.copy(),
-            np.zeros((8, 5)),
             dsp_noise,
             out,
             None if control == "force" else np.zeros(1),
@@ -460,15 +469,17 @@ def simulate(
                 f"the simulation diverged ({what}) with step {period / nsub_:g} s; "
                 "give a smaller --step"
             )
-        return out[:got], int(nsat)
+        out.setflags(write=False)  # its rows become the run's channels (Run.adopt)
+        return out[:, :got], int(nsat)
 
     out, nsat = run_at(nsub, out_every)
     check = None
     if check_step:
         fine, _ = run_at(2 * nsub, 2 * out_every)
-        n = min(len(fine), len(out))
-        change = float(np.max(np.abs(fine[:n, 1] - out[:n, 1])))
-        peak = float(np.max(np.abs(out[:, 1])))
+        n = min(fine.shape[1], out.shape[1])
+        change = float(np.max(np.abs(fine[1, :n] - out[1, :n])))
+        del fine
+        peak = float(np.max(np.abs(out[1])))
         rel = change / peak if peak > 0 else 0.0
         check = ConvergenceCheck(h, change, peak, rel)
         if rel > CONVERGENCE_TOLERANCE:
@@ -477,9 +488,11 @@ def simulate(
                 f"{100 * rel:.3g}% of its peak (limit {100 * CONVERGENCE_TOLERANCE:g}%); "
                 "give a smaller --step"
             )
-    channels = {name: out[:, i].copy() for i, name in enumerate(_COLUMNS)}
-    # the command as given (the controller received command_gain times it)
-    channels["command"] = out[:, 0] / float(command_gain)
+    # each channel a row of the kernel's output, handed to the Run without a copy
+    channels = dict(zip(_COLUMNS, out, strict=True))
+    if command_gain != 1.0:
+        # the command as given (the controller received command_gain times it)
+        channels["command"] = out[0] / float(command_gain)
     sensors = (
         ("force", noise.force),
         ("displacement", noise.displacement),
@@ -492,7 +505,7 @@ def simulate(
     units = dict(CHANNEL_UNITS)
     units["command"] = {"force": "kip", "displacement": "in", "valve": "V", "free": "kip"}[control]
     src = command.provenance.source
-    run = Run(
+    run = Run.adopt(
         channels,
         h * out_every,
         units,
