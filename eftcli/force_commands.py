@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,7 +56,7 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
         differs from N.
     """
     p = Path(path)
-    lines = read_text(p).splitlines()
+    lines, body = _head_and_body(read_text(p))
     if not lines or not lines[0].startswith("#"):
         raise FormatError(f"{p}: line 1: a command file starts with a note beginning with '#'")
     if len(lines) < 3:
@@ -80,7 +81,57 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
             raise FormatError(
                 f"{p}: line {i + 1}: lines 4-10 must be blank, got {lines[i].strip()!r}"
             )
-    body = lines[FIRST_VALUE_LINE - 1 :]
+    values = _plain_values(body, n)
+    if values is None:
+        values = _values_line_by_line(body.splitlines(), n, p)
+    prov = Provenance(str(p), sha256_file(p), lines[0][1:].strip())
+    return Trace(values, dt, "kip", name="force", provenance=prov)
+
+
+#: Line boundaries as ``str.splitlines`` sees them.
+_LINE_END = re.compile(r"\r\n|[\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029]")
+#: A blank (or blanks-only) line between two line ends.
+_BLANK_LINE = re.compile(r"\n[ \t\r]*\n")
+
+
+def _head_and_body(text: str) -> tuple[list[str], str]:
+    """The header (lines 1 to 10, as ``splitlines`` gives them) and the rest of the text, without
+    splitting the values into one string per line (a long command holds millions)."""
+    for k, m in enumerate(_LINE_END.finditer(text), start=1):
+        if k == FIRST_VALUE_LINE - 1:
+            return text[: m.end()].splitlines(), text[m.end() :]
+    return text.splitlines(), ""
+
+
+def _plain_values(body: str, n: int) -> np.ndarray | None:
+    """The values of a well-formed data section at numpy speed: ``n`` lines of one finite
+    number each (ASCII, ``\n`` or ``\r\n`` line ends), then nothing but blank lines.
+
+    ``None`` for anything else: :func:`_values_line_by_line` then names the first bad line.
+    """
+    if not body.isascii() or any(c in body for c in "\v\f\x1c\x1d\x1e"):
+        return None
+    if "\r" in body and body.count("\r") != body.count("\r\n"):
+        return None
+    data = body.rstrip()
+    first = data.find("\n")
+    if data.count("\n") + 1 != n or not data[: first if first >= 0 else None].strip():
+        return None
+    if _BLANK_LINE.search(data):
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy warns (not raises) on a value it cannot parse
+        try:
+            values = np.fromstring(data, sep="\n")
+        except (ValueError, DeprecationWarning):
+            return None
+    if values.size != n or not np.all(np.isfinite(values)):
+        return None  # e.g. two numbers on one line and none on another
+    return values
+
+
+def _values_line_by_line(body: list[str], n: int, p: Path) -> np.ndarray:
+    """The ``n`` values of the data section, line by line, naming the first bad line."""
     values = np.empty(n)
     count = 0
     for j, raw in enumerate(body):
@@ -102,8 +153,7 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
         count += 1
     if count != n:
         raise FormatError(f"{p}: line 2 says N={n} but the file holds {count} values")
-    prov = Provenance(str(p), sha256_file(p), lines[0][1:].strip())
-    return Trace(values, dt, "kip", name="force", provenance=prov)
+    return values
 
 
 _NOTE_MASS = re.compile(r"mass ([-+0-9.eE]+) kip\*s\^2/in")
@@ -544,8 +594,8 @@ def make_sweep(
 
 
 @dataclass(frozen=True)
-class CommandContent(Result):
-    """How fast a force command changes and how much of it lies above the compensation band.
+class CommandRates(Result):
+    """How fast a force command changes, against the fastest a band-limited command can.
 
     A command band-limited to f_b with peak |u| = M cannot change faster than 2 pi f_b M
     (Bernstein's inequality): a sample-to-sample rate beyond that is a step or jump the
@@ -563,9 +613,6 @@ class CommandContent(Result):
     )
     jumps: int = quantity("samples", "", "sample-to-sample changes faster than rate_limit")
     band: float = quantity("Hz", COMPENSATION_BAND.source, "compensation band f_b")
-    energy_above_band: float = quantity(
-        "-", "", "share of the command's energy (sum |U(f)|^2) above the band"
-    )
 
     def jump_warning(self, source: str) -> str:
         """One line about the command's jumps (empty when there are none)."""
@@ -576,6 +623,16 @@ class CommandContent(Result):
             f"{self.jumps} sample(s) faster than the {self.rate_limit:.4g} kip/s a command within "
             f"0-{self.band:g} Hz can reach): a step the servo-system cannot follow"
         )
+
+
+@dataclass(frozen=True)
+class CommandContent(CommandRates):
+    """How fast a force command changes (:class:`CommandRates`) and how much of it lies above
+    the compensation band."""
+
+    energy_above_band: float = quantity(
+        "-", "", "share of the command's energy (sum |U(f)|^2) above the band"
+    )
 
     def band_warning(self, source: str) -> str:
         """One line when more than :data:`~eftcli.limits.MAX_ENERGY_ABOVE_BAND` lies above the band."""
@@ -588,8 +645,8 @@ class CommandContent(Result):
         )
 
 
-def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandContent:
-    """Rate of change and content above ``band`` (Hz) of a force command (kip); see :class:`CommandContent`."""
+def command_rates(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandRates:
+    """Rate of change of a force command (kip) against ``band`` (Hz); see :class:`CommandRates`."""
     if not (math.isfinite(band) and band > 0):
         raise OptionError(f"compensation band must be positive, got {band!r} Hz")
     u = np.asarray(trace.samples, dtype=float)
@@ -599,19 +656,47 @@ def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> Comm
     k = int(np.argmax(rates)) if rates.size else 0
     # a tolerance of a part in 10^9 of the limit keeps rounding from calling a sine a jump
     jumps = int(np.count_nonzero(rates > limit * (1 + 1e-9)))
-    f, amp = fourier_amplitude(trace)
-    energy = amp**2
-    total = float(np.sum(energy))
-    share = float(np.sum(energy[f > band]) / total) if total > 0 else 0.0
-    return CommandContent(
+    return CommandRates(
         peak=peak,
         max_rate=float(rates[k]) if rates.size else 0.0,
         rate_time=float((k + 1) * trace.dt),
         rate_limit=limit,
         jumps=jumps,
         band=float(band),
-        energy_above_band=share,
     )
+
+
+def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandContent:
+    """Rate of change and content above ``band`` (Hz) of a force command (kip); see :class:`CommandContent`."""
+    rates = command_rates(trace, band)
+    f, amp = fourier_amplitude(trace)
+    energy = amp**2
+    total = float(np.sum(energy))
+    share = float(np.sum(energy[f > band]) / total) if total > 0 else 0.0
+    return CommandContent(**rates.__dict__, energy_above_band=share)
+
+
+def fft_length(n: int) -> int:
+    """The smallest length >= ``n`` with no prime factor above 5, where an FFT is fast.
+
+    A record or simulation of N + 1 samples often has a prime length, whose FFT costs tens of
+    times that of a smooth one; zero-padding to this length samples the same spectrum (the
+    transform of the finite signal) slightly more finely.
+    """
+    best = 1
+    while best < n:
+        best *= 2
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
 
 
 def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
@@ -622,10 +707,12 @@ def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
 
 __all__ = [
     "CommandContent",
+    "CommandRates",
     "CommandResult",
     "SweepResult",
     "command_content",
     "format_command",
+    "fft_length",
     "fourier_amplitude",
     "make_command",
     "make_sweep",

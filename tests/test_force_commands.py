@@ -320,3 +320,44 @@ def test_peak_shortfall_of_a_record_off_the_output_grid():
     assert res.peak_shortfall == pytest.approx(0.2, abs=1e-9)
     on_grid = make_command(_record(vals, dt=0.01), mass=0.04, scale=1.0, taper=0.0)
     assert on_grid.peak_shortfall == 0.0
+
+
+# the data section as the reader meets it: numbers in many spellings (mostly clean), blanks,
+# junk, the line ends str.splitlines knows; N near the number of lines
+_CLEAN = ["0", "1.5", "-2.5e-3", "+.5", "7.", "1e5", " 4 ", "\t3"]
+_TOKENS = st.sampled_from(_CLEAN * 6 + ["1_0", "nan", "inf", "1.5 2", "x", "", "  ", "1,5"])
+_ENDS = st.sampled_from(["\n"] * 8 + ["\r\n"] * 3 + ["\r", "\x0c\n", "\u2028", "\n\n"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_TOKENS, _ENDS), min_size=0, max_size=8), st.sampled_from([-1, 0, 0, 1]))
+def test_fast_data_section_agrees_with_the_line_by_line_reader(pairs, dn):
+    """The numpy-speed path reads only what the line-by-line reader reads, and the same values;
+    anything else falls back to it (so every error still names its line)."""
+    from eftcli.force_commands import _plain_values, _values_line_by_line
+
+    n = max(2, len(pairs) + dn)
+    body = "".join(tok + end for tok, end in pairs)
+    fast = _plain_values(body, n)
+    try:
+        slow = _values_line_by_line(body.splitlines(), n, Path("c.txt"))
+    except FormatError:
+        slow = None
+    if fast is not None:
+        assert slow is not None, f"fast path accepted what the reader rejects: {body!r}"
+        np.testing.assert_array_equal(fast, slow)
+
+
+def test_long_command_read_at_numpy_speed_with_line_numbered_errors(tmp_path):
+    """A 200 000-point command reads through the fast path; a bad value deep inside still gets
+    its line number from the line-by-line reader."""
+    values = np.round(np.sin(np.arange(200_000) * 1e-3), 9)
+    tr = Trace(values, 0.002, "kip", name="force")
+    p = write_command(tmp_path / "long.txt", tr, "long")
+    np.testing.assert_allclose(read_command(p).samples, values, rtol=0, atol=5e-10)
+    lines = p.read_text().splitlines()
+    lines[150_010] = "1.5kip"
+    bad = tmp_path / "bad.txt"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match="line 150011: not a number"):
+        read_command(bad)
