@@ -90,6 +90,11 @@ class Trace:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise OptionError(f"time step must be positive and finite, got dt={self.dt!r} s")
 
+    def __setstate__(self, state: dict) -> None:
+        # unpickled (e.g. from a worker process): numpy restores arrays writable
+        self.__dict__.update(state)
+        self.samples.setflags(write=False)
+
     @property
     def npts(self) -> int:
         """Number of samples."""
@@ -178,6 +183,12 @@ class Run:
         object.__setattr__(run, "units", units)
         run._set_channels(owned)
         return run
+
+    def __setstate__(self, state: dict) -> None:
+        # unpickled (e.g. from a worker process): numpy restores arrays writable
+        self.__dict__.update(state)
+        for v in self.channels.values():
+            v.setflags(write=False)
 
     def _set_channels(self, frozen: dict[str, np.ndarray]) -> None:
         lengths = {v.size for v in frozen.values()}

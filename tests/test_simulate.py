@@ -198,6 +198,37 @@ def test_simulate_many_matches_serial(cfg, sweep):
         np.testing.assert_array_equal(r.run.channels["force"], ser.run.channels["force"])
         assert r.settings.level == lv
     assert not np.array_equal(par[0].run.channels["force"], par[1].run.channels["force"])
+    # the runs came back from the workers as immutable as a run made here
+    assert not par[0].run.channels["force"].flags.writeable
+
+
+def test_integration_steps_counts_the_steps_a_run_takes(cfg, sweep):
+    """The cost estimate that decides between worker processes and one process is the run's
+    own step count (the DSP start-up included)."""
+    from eftcli.simulate.core import PARALLEL_MIN_STEPS, integration_steps
+
+    res = simulate(cfg, sweep, compensation="nonlinear", startup=1.0)
+    nper = round((sweep.duration + 1.0) / res.settings.sample_period)
+    steps = integration_steps(cfg, sweep, compensation="nonlinear", startup=1.0)
+    assert steps == nper * res.settings.substeps
+    assert integration_steps(cfg, sweep, check_step=True) == 3 * integration_steps(cfg, sweep)
+    # two short runs are cheaper in this process than in workers: the default runs them here
+    few = simulate_many(cfg, sweep, [{"level": 0.9}, {"level": 1.0}], compensation="linear")
+    assert 2 * steps < PARALLEL_MIN_STEPS and len(few) == 2
+
+
+def test_outputs_are_read_only_rows_without_copies(cfg, sweep):
+    """The channels are the kernel's output rows, read-only (the run owns them)."""
+    res = simulate(cfg, sweep, compensation="nonlinear", command_gain=1.02)
+    ch = res.run.channels
+    force = ch["force"]
+    assert not force.flags.writeable and force.flags.c_contiguous
+    with pytest.raises(ValueError):
+        force[0] = 1.0
+    assert force.base is not None and force.base is ch["displacement"].base  # one buffer
+    assert not force.base.flags.writeable
+    want = np.interp(res.run.times(), sweep.times(), sweep.samples)
+    np.testing.assert_allclose(ch["command"], want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
 
 
 # -- CLI -------------------------------------------------------------------------------------

@@ -492,7 +492,9 @@ def simulate(
     channels = dict(zip(_COLUMNS, out, strict=True))
     if command_gain != 1.0:
         # the command as given (the controller received command_gain times it)
-        channels["command"] = out[0] / float(command_gain)
+        command_row = out[0].copy()
+        command_row /= float(command_gain)
+        channels["command"] = command_row
     sensors = (
         ("force", noise.force),
         ("displacement", noise.displacement),
@@ -549,6 +551,42 @@ def _run_one(args: tuple[Any, Trace, dict[str, Any]]) -> SimulationResult:
     return simulate(cfg, command, **kwargs)
 
 
+#: Integration steps (all runs together) below which :func:`simulate_many` runs the variants
+#: one after the other in this process: starting the worker processes and sending their
+#: results back costs about as much as this many steps (``benchmarks/bench_simulate.py``).
+PARALLEL_MIN_STEPS = 4_000_000
+
+
+def integration_steps(cfg, command: Trace, **options: Any) -> int:
+    """The RK4 steps :func:`simulate` takes for ``command`` with ``options`` (an estimate
+    of its cost: the step-halving check and the DSP start-up included)."""
+    plant = PlantParams.from_config(
+        cfg,
+        options.get("flow"),
+        valve_model=options.get("valve_model", "second-order"),
+        control=options.get("control", "force"),
+        load=options.get("load", "structure"),
+        p_gain=options.get("p_gain"),
+        d_gain=options.get("d_gain"),
+    )
+    period = cfg.require("compensation.sample_period", "simulation")
+    nsub = _substeps(period, options.get("step"), fastest_rate(plant))
+    duration = command.duration + (options.get("startup") or 0.0)
+    steps = round(duration / period) * nsub
+    return 3 * steps if options.get("check_step") else steps
+
+
+def _load_kernel() -> None:
+    """Load the compiled kernel in this process (from numba's cache) before worker processes
+    are forked, so that each inherits it instead of loading numba and the kernel again."""
+    from .kernel import simulate_kernel
+
+    if not simulate_kernel.signatures:
+        from .warmup import warm_up_simulator
+
+        warm_up_simulator()
+
+
 def simulate_many(
     cfg,
     command: Trace,
@@ -557,7 +595,8 @@ def simulate_many(
     workers: int | None = None,
     **common: Any,
 ) -> list[SimulationResult]:
-    """Run several simulations that differ in a few options, in parallel processes.
+    """Run several simulations that differ in a few options, in parallel processes when
+    that is faster.
 
     Parameters
     ----------
@@ -567,7 +606,9 @@ def simulate_many(
         Keyword arguments of :func:`simulate` for each run, e.g.
         ``[{"level": 0.9}, {"level": 0.95}, {"level": 1.0}]`` or ``[{"delay": 0.003}, ...]``.
     workers : int or None
-        Number of processes (default: the CPUs available, at most one per run).
+        Number of processes.  Default: the CPUs available (at most one per run) when the
+        runs together take more than :data:`PARALLEL_MIN_STEPS` integration steps, else one
+        (the runs one after the other in this process, which is then faster).
     **common
         Keyword arguments shared by every run.
 
@@ -575,16 +616,29 @@ def simulate_many(
     -------
     list of SimulationResult
         In the order of ``variants``.
+
+    Notes
+    -----
+    The workers are forked (where the platform allows) after this process has loaded the
+    compiled kernel, so they start without importing numba or loading the kernel again.
     """
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     jobs = [(cfg, command, {**common, **dict(v)}) for v in variants]
     if not jobs:
         return []
+    if workers is not None and workers < 1:
+        raise OptionError(f"workers must be at least 1, got {workers}")
     n = workers or min(len(jobs), len(os.sched_getaffinity(0)))
-    if n < 1:
-        raise OptionError(f"workers must be at least 1, got {n}")
+    if workers is None and n > 1:
+        steps = sum(integration_steps(c, cmd, **kw) for c, cmd, kw in jobs)
+        if steps < PARALLEL_MIN_STEPS:
+            n = 1
     if n == 1 or len(jobs) == 1:
         return [_run_one(j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    _load_kernel()
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork") if "fork" in methods else None
+    with ProcessPoolExecutor(max_workers=n, mp_context=context) as pool:
         return list(pool.map(_run_one, jobs))

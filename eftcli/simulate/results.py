@@ -23,9 +23,34 @@ BAND = 0.1
 
 
 def fourier_amplitude(samples: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided Fourier amplitude |FFT| dt against frequency (Hz) (Appendix 3)."""
-    spec = np.abs(np.fft.rfft(samples)) * dt
-    return np.fft.rfftfreq(samples.size, dt), spec
+    """One-sided Fourier amplitude |FFT| dt against frequency (Hz) (Appendix 3).
+
+    The samples are zero-padded to the next length with no prime factor above 5
+    (:func:`eftcli.force_commands.fft_length`): the same spectrum (the transform of the finite
+    record) sampled slightly more finely than at 1/(n dt), at the speed of a smooth length
+    (a prime length such as a simulation's n = N + 1 samples costs tens of times more).
+    """
+    from ..force_commands import fft_length
+
+    m = fft_length(samples.size)
+    spec = np.abs(np.fft.rfft(samples, m)) * dt
+    return np.fft.rfftfreq(m, dt), spec
+
+
+def _band_sum_ratio(f, af, ac, f_lo: float, f_hi: float) -> float:
+    sel = (f >= f_lo) & (f <= f_hi)
+    den = float(np.sum(ac[sel]))
+    return float(np.sum(af[sel])) / den if den > 0 else float("nan")
+
+
+def _binned_ratio(f, af, ac, width: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    edges = np.arange(0.0, f[-1] + width, width)
+    idx = np.digitize(f, edges) - 1
+    num = np.bincount(idx, af, edges.size)
+    den = np.bincount(idx, ac, edges.size)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(den > 0, num / den, np.nan)
+    return edges + 0.5 * width, ratio, den
 
 
 def band_ratio(
@@ -34,9 +59,7 @@ def band_ratio(
     """Ratio of the summed Fourier amplitudes of force and command over [f_lo, f_hi] Hz."""
     f, af = fourier_amplitude(force, dt)
     _, ac = fourier_amplitude(command, dt)
-    sel = (f >= f_lo) & (f <= f_hi)
-    den = float(np.sum(ac[sel]))
-    return float(np.sum(af[sel])) / den if den > 0 else float("nan")
+    return _band_sum_ratio(f, af, ac, f_lo, f_hi)
 
 
 def smoothed_ratio(
@@ -51,13 +74,7 @@ def smoothed_ratio(
     """
     f, af = fourier_amplitude(force, dt)
     _, ac = fourier_amplitude(command, dt)
-    edges = np.arange(0.0, f[-1] + width, width)
-    idx = np.digitize(f, edges) - 1
-    num = np.bincount(idx, af, edges.size)
-    den = np.bincount(idx, ac, edges.size)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(den > 0, num / den, np.nan)
-    return edges + 0.5 * width, ratio, den
+    return _binned_ratio(f, af, ac, width)
 
 
 @dataclass(frozen=True)
@@ -178,27 +195,70 @@ SUMMARY_UNITS = {
 }
 
 
-def expected_comparison(cfg, result: SimulationResult, command: Trace) -> ExpectedComparison:
-    """Expected response of the structure alone under ``command`` (eftcli.response) against
-    the simulated displacement and velocity (Section 6.1.2)."""
+@dataclass(frozen=True)
+class ExpectedReference:
+    """The expected response of a command reduced to what :func:`expected_comparison` reads
+    (computed once per command, shared by every run of a rehearsal).
+
+    Attributes
+    ----------
+    time : numpy.ndarray
+        Times of the command's samples, s (0 at the command's start).
+    displacement : numpy.ndarray
+        Expected displacement, in.
+    peak_displacement, peak_velocity : float
+        in, in/s.
+    """
+
+    time: np.ndarray
+    displacement: np.ndarray
+    peak_displacement: float
+    peak_velocity: float
+
+
+def expected_reference(cfg, command: Trace) -> ExpectedReference:
+    """The structure alone under ``command`` (:func:`eftcli.response.expected_response`,
+    Section 6.1.2), kept as the displacement and the two peaks."""
     from ..response import expected_response
 
     exp = expected_response(cfg, command)
+    return ExpectedReference(
+        exp.time,
+        exp.displacement.copy(),  # a copy: the other four histories are freed
+        float(np.max(np.abs(exp.displacement))),
+        float(np.max(np.abs(exp.velocity))),
+    )
+
+
+def expected_comparison(
+    cfg, result: SimulationResult, command: Trace, reference: ExpectedReference | None = None
+) -> ExpectedComparison:
+    """Expected response of the structure alone under ``command`` (eftcli.response) against
+    the simulated displacement and velocity (Section 6.1.2); ``reference`` when it was
+    computed already (:func:`expected_reference`)."""
+    exp = reference if reference is not None else expected_reference(cfg, command)
     run = result.run
     t = run.times() - result.settings.startup  # the command starts after the DSP start-up
     xd = np.interp(t, exp.time, exp.displacement, left=0.0)
     sim_x = run.channels["displacement"]
+    xd -= sim_x
     return ExpectedComparison(
-        peak_displacement_expected=float(np.max(np.abs(exp.displacement))),
+        peak_displacement_expected=exp.peak_displacement,
         peak_displacement_simulated=float(np.max(np.abs(sim_x))),
-        peak_velocity_expected=float(np.max(np.abs(exp.velocity))),
+        peak_velocity_expected=exp.peak_velocity,
         peak_velocity_simulated=float(np.max(np.abs(run.channels["velocity"]))),
-        rms_displacement_error=float(np.sqrt(np.mean((sim_x - xd) ** 2))),
+        rms_displacement_error=float(np.sqrt(np.mean(xd**2))),
     )
 
 
 def summarize(
-    cfg, result: SimulationResult, command: Trace, *, expected: bool = True
+    cfg,
+    result: SimulationResult,
+    command: Trace,
+    *,
+    expected: bool = True,
+    reference: ExpectedReference | None = None,
+    step_warning: str | None = None,
 ) -> SimulationSummary:
     """Summarize a force-controlled simulation (see :class:`SimulationSummary`).
 
@@ -210,12 +270,20 @@ def summarize(
         The command as given (kip), for the expected response.
     expected : bool
         Compute the expected response (needs :mod:`eftcli.response`).
+    reference : ExpectedReference or None
+        The expected response computed already (:func:`expected_reference`; a rehearsal of
+        several levels computes it once); default: computed here when ``expected``.
+    step_warning : str or None
+        :func:`command_steps` of ``command`` when known already; default: computed here.
     """
     ch = result.run.channels
     dt = result.run.dt
-    err = ch["force"] - ch["command"]
+    force, cmd = ch["force"], ch["command"]
     fn = cfg.natural_frequency_hz()
-    centres, ratio, content = smoothed_ratio(ch["force"], ch["command"], dt)
+    # one spectrum of each, shared by the binned ratio and the two band ratios
+    f, af = fourier_amplitude(force, dt)
+    _, ac = fourier_amplitude(cmd, dt)
+    centres, ratio, content = _binned_ratio(f, af, ac, 0.1)
     # only bins where the command has content (10% of its largest bin)
     sel = (
         (centres >= 0.3) & (centres <= 10.0) & np.isfinite(ratio) & (content >= 0.1 * content.max())
@@ -225,37 +293,39 @@ def summarize(
         min_ratio, min_f = float(ratio[k]), float(centres[k])
     else:
         min_ratio, min_f = float("nan"), float("nan")
+    ratio_fn = _band_sum_ratio(f, af, ac, (1 - BAND) * fn, (1 + BAND) * fn)
+    ratio_low = _band_sum_ratio(f, af, ac, 0.2, 0.6)
+    del f, af, ac, centres, ratio, content
     exp, note = None, ""
     if expected:
         try:
-            exp = expected_comparison(cfg, result, command)
+            exp = expected_comparison(cfg, result, command, reference)
         except ImportError:
             note = "expected response unavailable: eftcli.response is not installed"
     else:
         note = "expected response not requested"
-    t0 = result.settings.startup
-    growth = startup_growth(result)
+    err = force - cmd
+    peak_err = float(max(err.max(), -err.min()))
+    rms_err = float(np.sqrt(np.mean(np.square(err, out=err))))
     return SimulationSummary(
-        rms_tracking_error=float(np.sqrt(np.mean(err**2))),
-        peak_tracking_error=float(np.max(np.abs(err))),
-        peak_command=float(np.max(np.abs(ch["command"]))),
-        peak_force=float(np.max(np.abs(ch["force"]))),
+        rms_tracking_error=rms_err,
+        peak_tracking_error=peak_err,
+        peak_command=float(np.max(np.abs(cmd))),
+        peak_force=float(np.max(np.abs(force))),
         natural_frequency=fn,
-        fourier_ratio_fn=band_ratio(
-            ch["force"], ch["command"], dt, (1 - BAND) * fn, (1 + BAND) * fn
-        ),
-        fourier_ratio_low=band_ratio(ch["force"], ch["command"], dt, 0.2, 0.6),
+        fourier_ratio_fn=ratio_fn,
+        fourier_ratio_low=ratio_low,
         min_ratio=min_ratio,
         min_ratio_frequency=min_f,
         peak_spool=float(np.max(np.abs(ch["spool"]))),
         saturated=result.saturated,
         command_start=float(command.samples[0]),
         command_end=float(command.samples[-1]),
-        step_warning=command_steps(command),
+        step_warning=command_steps(command) if step_warning is None else step_warning,
         expected=exp,
         expected_note=note,
-        startup=t0,
-        startup_growth=growth,
+        startup=result.settings.startup,
+        startup_growth=startup_growth(result),
     )
 
 
@@ -281,10 +351,10 @@ def command_steps(command: Trace) -> str:
         Empty when ``|first|`` and ``|last|`` are at most
         :data:`eftcli.limits.MAX_END_FORCE` (kip) and no sample-to-sample change is faster
         than a command within the compensation band can be
-        (:func:`eftcli.force_commands.command_content`); else one line naming the file and
+        (:func:`eftcli.force_commands.command_rates`); else one line naming the file and
         the offending value(s) or time.
     """
-    from ..force_commands import command_content
+    from ..force_commands import command_rates
 
     s = command.samples
     src = command.provenance.source
@@ -301,7 +371,7 @@ def command_steps(command: Trace) -> str:
             "0 V when the signal generator stops at the end) that excites the servovalve mode "
             "and slams the structure"
         )
-    jump = command_content(command).jump_warning(src)
+    jump = command_rates(command).jump_warning(src)
     if jump:
         out.append(jump)
     return "; ".join(out)
@@ -371,6 +441,14 @@ def rehearse(
             f"compensation levels {', '.join(f'{lv:g}' for lv in levels)} (--level) need "
             "a compensation (--compensation linear or nonlinear)"
         )
+    # the expected response depends on the command and the structure only: once, before the
+    # runs (its histories are freed before the simulated channels are allocated)
+    reference = None
+    if expected:
+        try:
+            reference = expected_reference(cfg, command)
+        except ImportError:
+            reference = None
     if len(levels) == 1:
         results = [simulate(cfg, command, level=levels[0], **options)]
         labels = ["run"]
@@ -378,7 +456,10 @@ def rehearse(
         results = simulate_many(
             cfg, command, [{"level": lv} for lv in levels], workers=workers, **options
         )
-    summaries = [summarize(cfg, r, command, expected=expected) for r in results]
+    summaries = [
+        summarize(cfg, r, command, expected=expected, reference=reference, step_warning=warning)
+        for r in results
+    ]
     return Rehearsal(tuple(labels), tuple(results), tuple(summaries))
 
 

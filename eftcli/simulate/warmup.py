@@ -52,20 +52,11 @@ def warm_up_structure() -> float:
     return time.perf_counter() - t0
 
 
-def warm_up() -> float:
-    """Run tiny simulations (force control with compensation, an open-loop valve test), the
-    DSP routine and the spring once; return the seconds taken."""
-    import numpy as np
-
+def _system():
+    """A small system file (the Table 4.1 cart) for the warm-up runs."""
     from ..config import from_dict
-    from ..data import Trace
-    from ..flowtable import FlowCurve
-    from . import simulate
-    from .dsp import DspParams, compensation_series
-    from .kernel import spring_series
-    from .model import PlantParams
 
-    cfg = from_dict(
+    return from_dict(
         {
             "structure": {"mass": 0.04, "stiffness": 3.96, "damping": 0.024, "friction": 0.006},
             "actuator": {"area": 12.73, "stroke": 10.0, "leakage": 5.5},
@@ -89,12 +80,41 @@ def warm_up() -> float:
             "compensation": {"velocity_sensitivity": 0.196},
         }
     )
+
+
+def warm_up_simulator() -> float:
+    """Compile (or load from the cache) the kernel's force-control specialisation, the one
+    every rehearsal runs, with a 0.2-s nonlinear-compensation run; return the seconds taken."""
+    import numpy as np
+
+    from ..data import Trace
+    from ..flowtable import FlowCurve
+    from . import simulate
+
     t = np.arange(101) * 0.002
     command = Trace(
         0.1 * np.sin(2 * np.pi * 2 * t) * np.sin(np.pi * t / t[-1]), 0.002, "kip", name="force"
     )
     t0 = time.perf_counter()
-    simulate(cfg, command, flow=FlowCurve.thesis_table_4_2(), compensation="nonlinear")
+    simulate(_system(), command, flow=FlowCurve.thesis_table_4_2(), compensation="nonlinear")
+    return time.perf_counter() - t0
+
+
+def warm_up() -> float:
+    """Run tiny simulations (force control with compensation, an open-loop valve test), the
+    DSP routine and the spring once; return the seconds taken."""
+    import numpy as np
+
+    from ..data import Trace
+    from . import simulate
+    from .dsp import DspParams, compensation_series
+    from .kernel import spring_series
+    from .model import PlantParams
+
+    cfg = _system()
+    t = np.arange(101) * 0.002
+    t0 = time.perf_counter()
+    warm_up_simulator()
     volts = Trace(np.sin(2 * np.pi * 5 * t), 0.002, "V", name="valve_command")
     simulate(cfg, volts, control="valve", load="blocked")
     dsp = DspParams.from_config(cfg, None, "linear")
