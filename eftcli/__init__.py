@@ -13,8 +13,6 @@ Heavy modules (the simulator, identification, design) are imported on first use.
 """
 
 from ._version import __version__
-from .config import SystemConfig, load_system
-from .data import Provenance, Run, Trace
 from .errors import EftError
 
 __all__ = [
@@ -32,14 +30,29 @@ __all__ = [
     "write_command",
 ]
 
+#: Where each lazily re-exported name lives (imported on first use: `import eftcli`, and so
+#: `eft --help`, loads neither numpy nor any other heavy library).
+_LAZY = {
+    "Provenance": "data",
+    "Run": "data",
+    "Trace": "data",
+    "SystemConfig": "config",
+    "load_system": "config",
+    "make_command": "force_commands",
+    "make_sweep": "force_commands",
+    "read_command": "force_commands",
+    "write_command": "force_commands",
+    "read_record": "records",
+}
 
-def __getattr__(name: str):  # lazy re-exports keep `import eftcli` light
-    if name in ("make_command", "make_sweep", "read_command", "write_command"):
-        from . import force_commands
 
-        return getattr(force_commands, name)
-    if name == "read_record":
-        from .records import read_record
+def __getattr__(name: str):
+    if name in _LAZY:
+        from importlib import import_module
 
-        return read_record
+        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module 'eftcli' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -65,11 +65,69 @@ def test_help_does_not_import_heavy_modules():
         "from typer.testing import CliRunner\n"
         "r = CliRunner().invoke(app, ['--help'])\n"
         "assert r.exit_code == 0\n"
-        "heavy = [m for m in ('scipy', 'pandas', 'matplotlib', 'h5py', 'numba') if m in sys.modules]\n"
+        "heavy = [m for m in ('scipy', 'pandas', 'matplotlib', 'h5py', 'numba', 'numpy') if m in sys.modules]\n"
         "print(','.join(heavy))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"eft --help imported {out.stdout.strip()}"
+
+
+HEAVY = ("numpy", "scipy", "pandas", "matplotlib", "h5py", "numba")
+
+
+def test_no_command_help_imports_heavy_modules():
+    """`eft --help` and `eft <cmd> --help` of every command: none of numpy, scipy, pandas,
+    matplotlib, h5py, numba (checked after each, in one process)."""
+    code = (
+        "import sys\n"
+        "from typer.main import get_command\n"
+        "from typer.testing import CliRunner\n"
+        "from eftcli.cli.main import app\n"
+        f"HEAVY = {HEAVY!r}\n"
+        "def walk(cmd, path):\n"
+        "    sub = getattr(cmd, 'commands', None)\n"
+        "    if sub:\n"
+        "        for name, c in sub.items():\n"
+        "            yield from walk(c, [*path, name])\n"
+        "    yield path\n"
+        "runner = CliRunner()\n"
+        "for path in [[]] + list(walk(get_command(app), [])):\n"
+        "    r = runner.invoke(app, [*path, '--help'])\n"
+        "    assert r.exit_code == 0, (path, r.output)\n"
+        "    heavy = [m for m in HEAVY if m in sys.modules]\n"
+        "    if heavy:\n"
+        "        print('eft', ' '.join(path), '--help imported', ','.join(heavy))\n"
+        "        break\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_a_command_imports_only_its_own_module():
+    """`eft simulate --help` loads eftcli.cli.simulate and no other command module."""
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from eftcli.cli.main import COMMAND_MODULES, app\n"
+        "r = CliRunner().invoke(app, ['simulate', '--help'])\n"
+        "assert r.exit_code == 0 and '--compensation' in r.output\n"
+        "print(sorted(m for m in COMMAND_MODULES if 'eftcli.cli.' + m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "['simulate']"
+
+
+def test_command_table_names_what_each_module_registers():
+    """COMMAND_MODULES lists, per module, exactly the commands its register(app) adds (the
+    table decides which module `eft <command>` imports)."""
+    from eftcli.cli.main import COMMAND_MODULES, module_commands
+
+    seen: dict[str, str] = {}
+    for module, names in COMMAND_MODULES.items():
+        assert set(module_commands(module)) == set(names), module
+        for n in names:
+            assert n not in seen, f"{n} registered by {seen.get(n)} and {module}"
+            seen[n] = module
 
 
 def test_unknown_command_is_exit_2():

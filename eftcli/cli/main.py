@@ -1,12 +1,19 @@
-"""Entry point of the ``eft`` command: the root typer app and error handling.
+"""Entry point of the ``eft`` command: the root typer app, its command modules and error
+handling.
 
-Heavy libraries (scipy, pandas, matplotlib, h5py, numba) are imported only inside the
-commands that need them, so ``eft --help`` starts fast.
+The command modules are listed once, in :data:`COMMAND_MODULES`, and imported only when one
+of their commands is run (``eft simulate ...`` imports :mod:`eftcli.cli.simulate` alone) or
+when the commands are listed (``eft --help``).  Heavy libraries (numpy, scipy, pandas,
+matplotlib, h5py, numba) are imported only inside the commands that need them, so
+``eft --help`` and ``eft <command> --help`` start fast.
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator, MutableMapping
+from importlib import import_module
+from typing import Any
 
 import typer
 from typer.core import TyperGroup
@@ -19,6 +26,82 @@ from .exit_codes import EXIT_INPUT
 def _report_error(exc: BaseException) -> None:
     message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     typer.echo(f"error: {message}", err=True)
+
+
+#: The command modules of ``eft`` (``eftcli.cli.<module>``, each with a ``register(app)``)
+#: and the top-level commands and groups each adds, in the order ``eft --help`` lists them.
+#: One line per module.
+COMMAND_MODULES: dict[str, tuple[str, ...]] = {
+    "config": ("config",),
+    "records": ("make-command", "make-sweep", "show"),
+    "screen": ("screen",),
+    "identify": ("identify",),
+    "design": ("design", "check"),
+    "export": ("export",),
+    "simulate": ("simulate", "synth"),
+    "store": ("store",),
+    "report": ("report",),
+}
+
+
+def module_commands(module: str) -> dict[str, Any]:
+    """The click commands that ``eftcli.cli.<module>`` registers, by name (imports it)."""
+    from typer.main import get_group
+
+    sub = typer.Typer(rich_markup_mode=None, add_completion=False)
+    import_module(f"{__package__}.{module}").register(sub)
+    return dict(get_group(sub).commands)
+
+
+class _Commands(MutableMapping):
+    """The root group's commands, each module imported when one of its commands is looked up.
+
+    Looking up a name imports the module :data:`COMMAND_MODULES` gives for it; iterating (the
+    command list of ``eft --help``) imports them all, in the table's order.
+    """
+
+    def __init__(self, initial: MutableMapping[str, Any]) -> None:
+        self._loaded: dict[str, Any] = dict(initial)
+        self._pending = [m for m in COMMAND_MODULES]
+
+    def _load(self, module: str) -> None:
+        if module in self._pending:
+            self._pending.remove(module)
+            self._loaded.update(module_commands(module))
+
+    def _load_all(self) -> None:
+        for module in list(self._pending):
+            self._load(module)
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._loaded:
+            owner = next((m for m in self._pending if name in COMMAND_MODULES[m]), None)
+            if owner is not None:
+                self._load(owner)
+            if name not in self._loaded:
+                self._load_all()  # a command the table does not name: look everywhere
+        return self._loaded[name]
+
+    def __setitem__(self, name: str, command: Any) -> None:
+        self._loaded[name] = command
+
+    def __delitem__(self, name: str) -> None:
+        del self._loaded[name]
+
+    def __iter__(self) -> Iterator[str]:
+        # as typer lists a root app's: the commands, then the groups, each in table order
+        self._load_all()
+        order = [n for names in COMMAND_MODULES.values() for n in names]
+
+        def key(name: str) -> tuple[bool, int]:
+            group = hasattr(self._loaded[name], "commands")
+            return group, order.index(name) if name in order else len(order)
+
+        return iter(sorted(self._loaded, key=key))
+
+    def __len__(self) -> int:
+        self._load_all()
+        return len(self._loaded)
 
 
 class EftGroup(TyperGroup):
@@ -46,6 +129,18 @@ class EftGroup(TyperGroup):
                 sys.exit(1)
             raise
         sys.exit(rv if isinstance(rv, int) else 0)
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.commands = _Commands(self.commands)
+
+    def get_help_option(self, ctx):  # type: ignore[no-untyped-def]
+        # typer's --help flag has no default: its missing value (None) goes through typer's
+        # pydantic coercion, which imports pydantic (0.1 s) on every `eft <command> --help`
+        option = super().get_help_option(ctx)
+        if option is not None and option.default is None:
+            option.default = False
+        return option
 
     def invoke(self, ctx):  # type: ignore[no-untyped-def]
         try:
@@ -86,17 +181,6 @@ def _root(
     ),
 ) -> None:
     """Effective Force Testing (EFT): identification, design, command files, DSP export, simulation."""
-
-
-def _register() -> None:
-    # Each module adds its commands to the root app; imports stay light (no scipy etc.).
-    from . import config, design, export, identify, records, report, screen, simulate, store
-
-    for module in (config, records, screen, identify, design, export, simulate, store, report):
-        module.register(app)
-
-
-_register()
 
 
 def run() -> None:
