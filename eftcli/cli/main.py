@@ -10,6 +10,7 @@ matplotlib, h5py, numba) are imported only inside the commands that need them, s
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Iterator, MutableMapping
 from importlib import import_module
@@ -39,8 +40,10 @@ COMMAND_MODULES: dict[str, tuple[str, ...]] = {
     "design": ("design", "check"),
     "export": ("export",),
     "simulate": ("simulate", "synth"),
+    "posttest": ("test", "evaluate", "diagnose", "actuator-effect", "compare"),
     "store": ("store",),
     "report": ("report",),
+    "run": ("run",),
 }
 
 
@@ -108,10 +111,26 @@ class EftGroup(TyperGroup):
     """Root command group: turns every :class:`EftError` into one line and exit code 2.
 
     Usage errors of the option parser (a bad number, an unknown choice, a missing option)
-    are also printed as one ``error:`` line naming the option, with exit code 2.
+    are also printed as one ``error:`` line naming the option, with exit code 2.  Its
+    commands come from :data:`COMMAND_MODULES`, each module imported when first needed.
     """
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.commands = _Commands(self.commands)
+
+    def get_help_option(self, ctx):  # type: ignore[no-untyped-def]
+        # typer's --help flag has no default: its missing value (None) goes through typer's
+        # pydantic coercion, which imports pydantic (0.1 s) on every `eft <command> --help`
+        option = super().get_help_option(ctx)
+        if option is not None and option.default is None:
+            option.default = False
+        return option
+
     def main(self, *args, standalone_mode: bool = True, **kwargs):  # type: ignore[no-untyped-def,override]
+        # The command line only writes figures to files: matplotlib's non-interactive Agg
+        # backend, whatever the environment asks for (the library never chooses one).
+        os.environ["MPLBACKEND"] = "Agg"
         if not standalone_mode:
             return super().main(*args, standalone_mode=False, **kwargs)
         try:
@@ -129,18 +148,6 @@ class EftGroup(TyperGroup):
                 sys.exit(1)
             raise
         sys.exit(rv if isinstance(rv, int) else 0)
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.commands = _Commands(self.commands)
-
-    def get_help_option(self, ctx):  # type: ignore[no-untyped-def]
-        # typer's --help flag has no default: its missing value (None) goes through typer's
-        # pydantic coercion, which imports pydantic (0.1 s) on every `eft <command> --help`
-        option = super().get_help_option(ctx)
-        if option is not None and option.default is None:
-            option.default = False
-        return option
 
     def invoke(self, ctx):  # type: ignore[no-untyped-def]
         try:
