@@ -28,6 +28,9 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@# Byte-compile eftcli: where .pyc files cannot be written at run time, every start
+	@# would otherwise compile the modules it imports.
+	$(PY) -m compileall -q eftcli
 	@# Compile the simulator's numba kernels once so that every later run starts fast.
 	-$(PY) -m eftcli.simulate.warmup
 	touch $(STAMP)

@@ -31,7 +31,7 @@ to be imported into other compiled kernels (``from eftcli.sdof_kernel import spr
 numba inlines nothing across modules but links the machine code, so a kernel elsewhere pays
 no call from Python.  numba's cache checks only a kernel's own file, so a module whose cached
 kernels call these helpers keys its cache on this file too
-(:func:`eftcli.numba_cache.key_on_sources`, as :mod:`eftcli.simulate.kernel` does).
+(:func:`eftcli.jit.key_on_sources`, as :mod:`eftcli.simulate.kernel` does).
 
 This module imports numba at its top: it is imported only inside the functions that
 integrate (``eft --help`` never loads it).  Units: kip, in, s; mass kip*s^2/in.
@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .jit import njit
 
 #: Spring model codes (the ``kind`` argument), as the ``cfg.spring`` names.
 LINEAR, PRECOMPRESSED, HYSTERETIC = 0, 1, 2

@@ -34,7 +34,7 @@ specialisations, each compiled when first used.  Every array argument must be wr
 
 The structure's spring and friction are the helpers of :mod:`eftcli.sdof_kernel` (one
 definition for every integrator of Eq. 3.38).  numba's cache checks only this file, not
-those helpers nor the :mod:`eftcli.limits` value frozen in here; :mod:`eftcli.numba_cache`
+those helpers nor the :mod:`eftcli.limits` value frozen in here; :mod:`eftcli.jit`
 flushes this module's cached kernels when any of these sources changed (:data:`SOURCES`).
 """
 
@@ -43,11 +43,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from .. import limits, sdof_kernel
+from ..jit import key_on_sources, njit
 from ..limits import SIGNAL_RANGE
-from ..numba_cache import key_on_sources
 from ..sdof_kernel import friction_force, spring_commit, spring_trial, sticks
 
 # parameter indices (must match eftcli.simulate.model.PARAM_NAMES)
@@ -505,6 +504,6 @@ def simulate_kernel(
 
 
 #: The sources compiled into this module's kernels: numba's cache is keyed on all of them
-#: (:func:`eftcli.numba_cache.key_on_sources`), not on this file alone.
+#: (:func:`eftcli.jit.key_on_sources`), not on this file alone.
 SOURCES = (__file__, sdof_kernel.__file__, limits.__file__)
 key_on_sources(globals(), SOURCES)

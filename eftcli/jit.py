@@ -1,28 +1,68 @@
-"""numba's on-disk cache keyed on every source a compiled kernel depends on.
+"""numba for the project's compiled kernels: a start without scipy, and a cache keyed on
+every source a kernel depends on.
 
-numba caches a function's machine code beside its source (``cache=True``) and reuses it while
-the function's own file is unchanged: the index of each cached function stores the SHA-256 of
-that one file.  A kernel that calls compiled helpers of another module
+Import ``njit`` from here (``from eftcli.jit import njit``) in a module of compiled kernels;
+this module imports numba, so it is itself imported only by those modules (``eft --help``
+never loads it).
+
+**Start-up.**  On its first compilation or cache load, numba initialises its CPU target and,
+with it, checks for a BLAS by importing ``scipy.linalg`` (0.3-0.5 s), which only its
+``np.dot``/``np.linalg`` support needs; the project's kernels use neither.  Importing this
+module first lets numba find no scipy for that one probe (:func:`_skip_blas_probe`); a
+``scipy.linalg`` the process imports before or after is unaffected.
+
+**Cache.**  numba caches a function's machine code beside its source (``cache=True``) and
+reuses it while the function's own file is unchanged: the index of each cached function
+stores the SHA-256 of that one file.  A kernel that calls compiled helpers of another module
 (:mod:`eftcli.simulate.kernel` calls the spring and friction of :mod:`eftcli.sdof_kernel`), or
 freezes a value of another module as a constant (a limit of :mod:`eftcli.limits`), would keep
 running its old machine code after such a dependency changed: silently wrong results.
-
 :func:`key_on_sources` closes that hole: it replaces the stamp numba compares for every
 compiled function of a module by one SHA-256 over all the given source files.  A change in any
 of them makes numba see the cached entries as stale and compile afresh (and cache the new
 code under the new stamp), exactly as for a change of the kernel's own file; nothing else
-changes, and concurrent processes see one consistent key.  ``tests/test_numba_cache.py`` shows
-it in fresh processes.
-
-This module does not import numba (it inspects the dispatchers it is given).
+changes, and concurrent processes see one consistent key.  ``tests/test_jit.py`` shows it in
+fresh processes.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from collections.abc import Iterable, Mapping
 from typing import Any
+
+
+class _NoScipy:
+    """An import finder under which scipy.linalg cannot be imported (numba's BLAS probe)."""
+
+    def find_spec(self, name: str, path: Any = None, target: Any = None) -> None:
+        if name == "scipy.linalg" or name.startswith("scipy.linalg."):
+            raise ImportError("scipy.linalg is not imported for numba's BLAS probe")
+        return None
+
+
+def _skip_blas_probe() -> None:
+    """Import numba's array-math registry (where the BLAS probe runs) with scipy.linalg
+    hidden, unless scipy.linalg or that registry is loaded already."""
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    finder = _NoScipy()
+    sys.meta_path.insert(0, finder)
+    try:
+        import numba.np.arraymath  # noqa: F401
+    except ImportError:  # pragma: no cover - numba then probes on its own, as usual
+        pass
+    finally:
+        sys.meta_path.remove(finder)
+
+
+_skip_blas_probe()
+
+from numba import njit  # noqa: E402
+
+__all__ = ["compiled_functions", "key_on_sources", "njit", "sources_stamp"]
 
 
 def sources_stamp(paths: Iterable[str | os.PathLike[str]]) -> bytes:

@@ -1,4 +1,4 @@
-"""numba's cache keyed on every source of a kernel (eftcli.numba_cache), in fresh processes."""
+"""numba's cache keyed on every source of a kernel (eftcli.jit), in fresh processes."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import sys
 import textwrap
 from pathlib import Path
 
-from eftcli.numba_cache import sources_stamp
+from eftcli.jit import sources_stamp
 
 HELPER = """
 from numba import njit
@@ -24,7 +24,7 @@ import os
 from numba import njit
 from . import helper
 from .helper import value
-from eftcli.numba_cache import key_on_sources
+from eftcli.jit import key_on_sources
 
 @njit(cache=True)
 def kernel(x):
@@ -70,7 +70,7 @@ def test_a_changed_helper_in_another_file_recompiles_the_cached_kernel(tmp_path)
 
 def test_the_simulator_kernels_are_keyed_on_their_helpers_and_limits():
     from eftcli import limits, sdof_kernel
-    from eftcli.numba_cache import compiled_functions
+    from eftcli.jit import compiled_functions
     from eftcli.simulate import kernel
 
     assert {Path(p).name for p in kernel.SOURCES} == {"kernel.py", "sdof_kernel.py", "limits.py"}
@@ -83,3 +83,18 @@ def test_the_simulator_kernels_are_keyed_on_their_helpers_and_limits():
     # the stamp covers each file: a different helper source gives another key
     assert sources_stamp([kernel.__file__, limits.__file__]) != stamp
     assert sdof_kernel.__file__ in kernel.SOURCES
+
+
+def test_kernels_start_without_scipy_linalg_which_stays_importable():
+    """numba's BLAS probe is skipped (the kernels use no BLAS): a rehearsal in a fresh
+    process imports no scipy.linalg, and scipy.linalg imports normally afterwards."""
+    code = (
+        "import sys\n"
+        "from eftcli.simulate.warmup import warm_up_simulator\n"
+        "warm_up_simulator()\n"
+        "print('scipy.linalg' in sys.modules)\n"
+        "import scipy.linalg\n"
+        "print(float(scipy.linalg.det([[2.0, 0.0], [0.0, 3.0]])))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.split() == ["False", "6.0"]
