@@ -8,7 +8,17 @@ from pathlib import Path
 
 import typer
 
-from .common import CONFIG, FORCE, PLOT, STORE, note, print_table, record_step, warn
+from .common import (
+    CONFIG,
+    FORCE,
+    PLOT,
+    STORE,
+    check_outputs,
+    note,
+    print_table,
+    record_step,
+    warn,
+)
 
 
 class Compensation(StrEnum):
@@ -155,99 +165,95 @@ def simulate(
     force: bool = FORCE,
 ) -> None:
     """Simulate a test on the Chapter 3 model: force tracking, spool demand and response vs expected."""
-    from ..config import load_system
-    from ..errors import InputFileError, OptionError
-    from ..fileio import check_output
-    from ..flowtable import read_flow_table
-    from ..force_commands import read_command
+    from ..errors import InputFileError
     from ..simulate import SensorNoise
-    from ..simulate.results import SUMMARY_UNITS, rehearse
+    from ..simulate.rehearsal import (
+        RehearsalFiles,
+        RehearsalOptions,
+        RehearsalOutput,
+        rehearse_files,
+    )
 
-    check_output(out, force)
-    if plot is not None:
-        check_output(plot, force)
+    check_outputs(force, out, plot)
     if store is not None and not store.resolve().parent.is_dir():
         raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
-    step_name = "rehearse/" + _step_part(command_file.stem)
-    levels = _levels(level)
-    if csv and len(levels) > 1:
-        raise OptionError("--csv holds one run; give one --level or write HDF5")
-    cfg = load_system(config)
-    cmd = read_command(command_file)
-    plant_flow = read_flow_table(flow) if flow is not None else None
-    comp_flow = read_flow_table(compensator_flow) if compensator_flow is not None else None
-    from ..design.compensation import check_flow_table
-    from ..limits import OFFSET_AVERAGING_TIME
-    from ..simulate import startup_disturbance
-
-    for curve, option in ((plant_flow, "--flow"), (comp_flow, "--compensator-flow")):
-        if curve is not None:
-            check_flow_table(curve, cfg, option)
-    if command_gain is None:
-        command_gain = cfg.require("compensation.command_factor", "eft simulate")
-    if startup is None:
-        startup = OFFSET_AVERAGING_TIME.value if compensation.value != "none" else 0.0
-    noise = SensorNoise(noise_force, noise_displacement, noise_velocity, noise_spool)
-    reh = rehearse(
-        cfg,
-        cmd,
-        levels=levels,
-        flow=plant_flow,
+    options = RehearsalOptions(
+        levels=_levels(level),
         compensation=compensation.value,
         delay=delay,
-        compensator_flow=comp_flow,
         valve_model=valve_model.value,
         p_gain=p_gain,
         d_gain=d_gain,
         step=step,
         check_step=check_step,
-        noise=noise,
+        noise=SensorNoise(noise_force, noise_displacement, noise_velocity, noise_spool),
         seed=seed,
         command_gain=command_gain,
-        allow_step=allow_step,
         startup=startup,
-        initial_force=startup_disturbance(cfg) if startup else 0.0,
+        allow_step=allow_step,
     )
-    if csv:
-        from ..simulate.io import write_csv
+    output = RehearsalOutput(out, csv=csv, overwrite=force)
+    output.check(options)
+    files = RehearsalFiles(command_file, config, flow, compensator_flow)
+    done = rehearse_files(files, options)
+    output.write(done)
+    _print_rehearsal(done)
+    if plot is not None:
+        from ..plots.simulate import plot_simulation
 
-        write_csv(out, reh.results[0], overwrite=force)
-    else:
-        from ..fileio import sha256_file
-        from ..simulate.io import write_hdf5
-
-        write_hdf5(
-            out,
-            [
-                (lb, r, s.to_dict())
-                for lb, r, s in zip(reh.labels, reh.results, reh.summaries, strict=True)
-            ],
-            attrs={
-                "command_file": str(command_file),
-                "command_sha256": sha256_file(command_file),
-                "system_file": str(config),
-                "system_sha256": cfg.sha256 or "",
-                "flow_table": str(flow) if flow else "linear K_v",
-                "command_gain": float(command_gain),
-                "startup": float(startup),
-            },
+        plot_simulation(
+            done.rehearsal,
+            done.command,
+            plot,
+            cfg=done.cfg,
+            title=f"{command_file.name}: {compensation.value} compensation",
             overwrite=force,
         )
-    from ..force_commands import mass_warnings
+        note(f"figure {plot}")
+    note(f"wrote {out}")
+    step_name = "rehearse/" + _step_part(command_file.stem)
+    result, units, tables = done.record()
+    record_step(store, step_name, result, units, files.paths(), tables)
 
-    for message in mass_warnings(cmd, cfg.require("structure.mass", "eft simulate")):
+
+#: The summary values of a rehearsal, in the order of its table.
+_SUMMARY_ROWS = (
+    "rms_tracking_error",
+    "peak_tracking_error",
+    "peak_command",
+    "peak_force",
+    "natural_frequency",
+    "fourier_ratio_fn",
+    "fourier_ratio_low",
+    "min_ratio",
+    "min_ratio_frequency",
+    "peak_spool",
+    "saturated",
+    "command_start",
+    "command_end",
+    "peak_displacement_expected",
+    "peak_displacement_simulated",
+    "peak_velocity_expected",
+    "peak_velocity_simulated",
+    "rms_displacement_error",
+)
+
+
+def _print_rehearsal(done) -> None:  # done: eftcli.simulate.rehearsal.FileRehearsal
+    """The command's warnings, then each run's table and what the lab must read about it."""
+    from ..simulate.results import SUMMARY_UNITS
+
+    common, per_run = done.messages()
+    for message in common:
         warn(message)
-    for label, res, summ in zip(reh.labels, reh.results, reh.summaries, strict=True):
+    reh = done.rehearsal
+    for label, res, summ, lines in zip(
+        reh.labels, reh.results, reh.summaries, per_run, strict=True
+    ):
         d = summ.to_dict()
         st = res.settings
-        rows = [
-            (
-                "compensation",
-                f"{st.compensation} (level {st.level:g})" if st.compensation != "none" else "none",
-                "",
-            ),
-            ("integration step", st.step, "s"),
-        ]
+        level = f"{st.compensation} (level {st.level:g})" if st.compensation != "none" else "none"
+        rows = [("compensation", level, ""), ("integration step", st.step, "s")]
         if st.startup:
             rows.append(("DSP start-up (no compensation)", st.startup, "s"))
         if st.command_gain != 1.0:
@@ -256,65 +262,14 @@ def simulate(
             rows.append(
                 ("step-halving change", 100 * res.convergence.relative_change, "% of peak force")
             )
-        for key in (
-            "rms_tracking_error",
-            "peak_tracking_error",
-            "peak_command",
-            "peak_force",
-            "natural_frequency",
-            "fourier_ratio_fn",
-            "fourier_ratio_low",
-            "min_ratio",
-            "min_ratio_frequency",
-            "peak_spool",
-            "saturated",
-            "command_start",
-            "command_end",
-            "peak_displacement_expected",
-            "peak_displacement_simulated",
-            "peak_velocity_expected",
-            "peak_velocity_simulated",
-            "rms_displacement_error",
-        ):
-            if key in d:
-                rows.append((key.replace("_", " "), d[key], SUMMARY_UNITS.get(key, "")))
-        print_table(f"Simulation {label} of {command_file.name}", rows)
-        from ..simulate.results import rehearsal_warnings
-
-        for message in rehearsal_warnings(cfg, d, linear_flow=flow is None):
-            warn(message)
-        if summ.step_warning:
-            warn(f"{summ.step_warning} (rehearsed with --allow-step)")
-        if summ.expected_note:
-            note(summ.expected_note)
-        if res.saturated:
-            note(
-                f"{res.saturated} DSP samples needed a flow beyond the compensator's flow table (held at full opening)"
-            )
-    if plot is not None:
-        from ..plots.simulate import plot_simulation
-
-        plot_simulation(
-            reh,
-            cmd,
-            plot,
-            cfg=cfg,
-            title=f"{command_file.name}: {compensation.value} compensation",
-            overwrite=force,
-        )
-        note(f"figure {plot}")
-    note(f"wrote {out}")
-    if len(reh.labels) == 1:
-        result = reh.summaries[0].to_dict()
-        tables = {"channels": _table(reh.results[0])}
-    else:
-        result = {lb: s.to_dict() for lb, s in zip(reh.labels, reh.summaries, strict=True)}
-        tables = {lb: _table(r) for lb, r in zip(reh.labels, reh.results, strict=True)}
-    result["settings"] = reh.results[0].settings.to_dict()
-    units = {**SUMMARY_UNITS, **reh.results[0].run.units, "time": "s"}  # table columns too
-    record_step(
-        store, step_name, result, units, [command_file, config, flow, compensator_flow], tables
-    )
+        rows += [
+            (key.replace("_", " "), d[key], SUMMARY_UNITS.get(key, ""))
+            for key in _SUMMARY_ROWS
+            if key in d
+        ]
+        print_table(f"Simulation {label} of {done.files.command.name}", rows)
+        for kind, text in lines:
+            (warn if kind == "warning" else note)(text)
 
 
 def _step_part(stem: str) -> str:
@@ -323,12 +278,6 @@ def _step_part(stem: str) -> str:
 
     part = re.sub(r"[^A-Za-z0-9_.-]", "_", stem) or "command"
     return f"{part}_" if re.fullmatch(r"v\d{3,}", part) else part
-
-
-def _table(result) -> dict:
-    """The time histories of a run as a campaign table (``time`` first), s and channel units."""
-    run = result.run
-    return {"time": run.times(), **run.channels}
 
 
 def _write(sr, out: Path, force: bool, title: str) -> None:
