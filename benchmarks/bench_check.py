@@ -10,6 +10,12 @@ the CPUs available (2 on the project's machine) and the robust check with one wo
 Reported: min and median over the rounds of each, the ratios robust / nominal and
 serial / parallel, and the target (a 30-s record's robust check within 15 s on 2 cores).
 
+Then the start-up ``eft check`` pays in a fresh process, interleaved over the rounds: the whole
+``eft check`` of the same command against the check in this process (the nominal above), and
+what the start-up is made of, each a fresh process: the interpreter with numpy, numba's import
+and first kernel load (``eftcli.simulate.warmup.warm_up_simulator``), and scipy.optimize (the
+root finder of the stability analysis).
+
 Run: ``.venv/bin/python benchmarks/bench_check.py [--rounds N]`` (default 5).
 """
 
@@ -64,7 +70,41 @@ def main(rounds: int = 5) -> int:
     print(f"1 worker / {cpus} workers (median)      {ser / rob:6.2f}x")
     print(f"robust check of a 30-s record: {rob:.2f} s median against the {TARGET:g} s target")
     print("verdicts:", ", ".join(f"{n}: {v} ({c} corners)" for n, v, c in sorted(verdicts)))
+    startup(cmd, record, rounds, times["nominal"])
     return 0 if rob < TARGET else 1
+
+
+def startup(cmd, record: Path, rounds: int, in_process: list[float]) -> None:
+    """eft check in a fresh process against the check in this process; what its start-up is."""
+    import tempfile
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import _timing as T
+
+    from eftcli.force_commands import write_command
+
+    py = sys.executable
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "cmd.txt"
+        write_command(path, cmd, f"bench: {record.name}")
+        eft = [py, "-m", "eftcli.cli.main", "check", str(path), "-c", str(SYSTEM)]
+        cases = {
+            "eft check (fresh process)": T.process([*eft, "--flow", str(FLOW)], cwd=ROOT),
+            "python + numpy": T.process([py, "-c", "import numpy"]),
+            "numba import + first kernel load": T.process(
+                [py, "-c", "from eftcli.simulate.warmup import warm_up_simulator as w; w()"]
+            ),
+            "scipy.optimize import": T.process([py, "-c", "import numpy, scipy.optimize"]),
+        }
+        times = T.interleaved(cases, rounds)
+    for name, ts in times.items():
+        lo, med = T.stats(ts)
+        print(f"{name}: min {lo:.2f} s, median {med:.2f} s ({len(ts)} runs)")
+    whole = times["eft check (fresh process)"]
+    print(
+        f"eft check in a fresh process / in this process: {T.ratio_text(whole, in_process)} "
+        f"(start-up {T.stats(whole)[0] - min(in_process):.2f} s of {T.stats(whole)[0]:.2f} s, min)"
+    )
 
 
 if __name__ == "__main__":

@@ -93,7 +93,7 @@ def _rhs(x, xd, pl, xv, q, u, du, vc, stuck, p, fs, fq):
 
 @njit(cache=True, error_model="numpy")
 def floor_simulate(p, fs, fq, d, cfs, cfq, cmd, cmd_dt, period, nsub, nper, every, out):
-    """Integrate ``nper`` DSP periods of ``nsub`` RK4 steps; ``out`` (n, 9) as the kernel's
+    """Integrate ``nper`` DSP periods of ``nsub`` RK4 steps; ``out`` (9, n) as the kernel's
     (command, force, x, x', x'', x_v, P_L, V_c, v every ``every`` steps).
 
     p : m, c, k, F_c, k2, x_b, A, K_a, C_l, P_s, tau, K_vp, A_v, K_3, x_vmax, G_p, G_d, C_F.
@@ -133,16 +133,16 @@ def floor_simulate(p, fs, fq, d, cfs, cfq, cmd, cmd_dt, period, nsub, nper, ever
                 vc = vnew
             u0 = um - 0.5 * h * du
             k1 = _rhs(x, xd, pl, xv, q, u0, du, vc, stuck, p, fs, fq)
-            if step % every == 0 and n_out < out.shape[0]:
-                out[n_out, 0] = u0
-                out[n_out, 1] = k1[6]
-                out[n_out, 2] = x
-                out[n_out, 3] = xd
-                out[n_out, 4] = k1[1]
-                out[n_out, 5] = xv
-                out[n_out, 6] = pl
-                out[n_out, 7] = vc
-                out[n_out, 8] = k1[5]
+            if step % every == 0 and n_out < out.shape[1]:
+                out[0, n_out] = u0
+                out[1, n_out] = k1[6]
+                out[2, n_out] = x
+                out[3, n_out] = xd
+                out[4, n_out] = k1[1]
+                out[5, n_out] = xv
+                out[6, n_out] = pl
+                out[7, n_out] = vc
+                out[8, n_out] = k1[5]
                 n_out += 1
             if kp == nper:
                 break

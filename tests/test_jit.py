@@ -12,7 +12,7 @@ from pathlib import Path
 from eftcli.jit import sources_stamp
 
 HELPER = """
-from numba import njit
+from eftcli.jit import njit
 
 @njit(cache=True, no_cpython_wrapper=True)
 def value(x):
@@ -20,11 +20,9 @@ def value(x):
 """
 
 KERNEL = """
-import os
-from numba import njit
+from eftcli.jit import key_on_sources, njit
 from . import helper
 from .helper import value
-from eftcli.jit import key_on_sources
 
 @njit(cache=True)
 def kernel(x):

@@ -566,3 +566,28 @@ def test_cli_simulate_rehearses_the_startup_and_takes_the_command_factor(tmp_pat
     assert summary["startup"] == 10.0 and summary["startup_growth"] < 1e-3
     res = runner.invoke(app, [*args[:-2], "--startup", "0", "--out", str(tmp_path / "b.h5")])
     assert res.exit_code == 0 and "DSP start-up" not in res.output
+
+
+def test_idle_cpus_is_between_one_and_the_affinity():
+    import os
+
+    from eftcli.simulate.core import idle_cpus
+
+    assert 1 <= idle_cpus() <= len(os.sched_getaffinity(0))
+
+
+def test_kernel_gives_the_plain_loop_of_the_same_equations(cfg):
+    """The package's kernel and the benchmark's floor loop (one plain numba function of the
+    same equations, benchmarks/floor_kernel.py) give the same force, to 1e-9 of its peak."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from floor_kernel import floor_inputs, floor_simulate
+
+    cmd = make_sweep(2.0, 10.0, 4.0, 0.002).trace
+    res = simulate(cfg, cmd, flow=FlowCurve.thesis_table_4_2(), compensation="nonlinear")
+    out = np.zeros((9, res.run.npts))
+    assert floor_simulate(*floor_inputs(res, cmd.samples, cmd.dt), out) == res.run.npts
+    force = res.run.channels["force"]
+    assert np.max(np.abs(out[1] - force)) <= 1e-9 * np.max(np.abs(force))
+    np.testing.assert_allclose(out[2], res.run.channels["displacement"], rtol=0, atol=1e-12)

@@ -47,13 +47,36 @@ COMMAND_MODULES: dict[str, tuple[str, ...]] = {
 }
 
 
+def _with_default(option: Any) -> Any:
+    """A group's ``--help`` flag, given a default: typer's has none, and its missing value
+    (None) goes through typer's pydantic coercion, which imports pydantic (0.1-0.2 s) on every
+    ``eft <group> [<command>] --help``."""
+    if option is not None and option.default is None:
+        option.default = False
+    return option
+
+
+def _with_help_flag(commands: dict[str, Any]) -> dict[str, Any]:
+    """Each group among ``commands`` (at any depth) with its ``--help`` flag defaulted."""
+    from types import MethodType
+
+    for cmd in commands.values():
+        if isinstance(cmd, TyperGroup):
+            plain = type(cmd).get_help_option
+            cmd.get_help_option = MethodType(
+                lambda self, ctx, f=plain: _with_default(f(self, ctx)), cmd
+            )
+            _with_help_flag(cmd.commands)
+    return commands
+
+
 def module_commands(module: str) -> dict[str, Any]:
     """The click commands that ``eftcli.cli.<module>`` registers, by name (imports it)."""
     from typer.main import get_group
 
     sub = typer.Typer(rich_markup_mode=None, add_completion=False)
     import_module(f"{__package__}.{module}").register(sub)
-    return dict(get_group(sub).commands)
+    return _with_help_flag(dict(get_group(sub).commands))
 
 
 class _Commands(MutableMapping):
@@ -120,12 +143,7 @@ class EftGroup(TyperGroup):
         self.commands = _Commands(self.commands)
 
     def get_help_option(self, ctx):  # type: ignore[no-untyped-def]
-        # typer's --help flag has no default: its missing value (None) goes through typer's
-        # pydantic coercion, which imports pydantic (0.1 s) on every `eft <command> --help`
-        option = super().get_help_option(ctx)
-        if option is not None and option.default is None:
-            option.default = False
-        return option
+        return _with_default(super().get_help_option(ctx))
 
     def main(self, *args, standalone_mode: bool = True, **kwargs):  # type: ignore[no-untyped-def,override]
         # The command line only writes figures to files: matplotlib's non-interactive Agg

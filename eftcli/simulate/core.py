@@ -554,7 +554,7 @@ def _run_one(args: tuple[Any, Trace, dict[str, Any]]) -> SimulationResult:
 #: Integration steps (all runs together) below which :func:`simulate_many` runs the variants
 #: one after the other in this process: starting the worker processes and sending their
 #: results back costs about as much as this many steps (``benchmarks/bench_simulate.py``).
-PARALLEL_MIN_STEPS = 4_000_000
+PARALLEL_MIN_STEPS = 2_000_000
 
 
 def integration_steps(cfg, command: Trace, **options: Any) -> int:
@@ -574,6 +574,22 @@ def integration_steps(cfg, command: Trace, **options: Any) -> int:
     duration = command.duration + (options.get("startup") or 0.0)
     steps = round(duration / period) * nsub
     return 3 * steps if options.get("check_step") else steps
+
+
+def idle_cpus() -> int:
+    """The CPUs of this process's affinity that other processes leave idle, at least 1: their
+    number minus the 1-minute load average of the others (this process counted as one).
+
+    Worker processes only help on idle CPUs; on a machine whose CPUs are all busy they add
+    their start-up and the transfer of their results, and the runs are faster one after
+    the other in this process.
+    """
+    n = len(os.sched_getaffinity(0))
+    try:
+        others = max(0.0, os.getloadavg()[0] - 1.0)
+    except OSError:  # pragma: no cover - no load average on this platform
+        others = 0.0
+    return max(1, min(n, round(n - others)))
 
 
 def _load_kernel() -> None:
@@ -606,9 +622,10 @@ def simulate_many(
         Keyword arguments of :func:`simulate` for each run, e.g.
         ``[{"level": 0.9}, {"level": 0.95}, {"level": 1.0}]`` or ``[{"delay": 0.003}, ...]``.
     workers : int or None
-        Number of processes.  Default: the CPUs available (at most one per run) when the
-        runs together take more than :data:`PARALLEL_MIN_STEPS` integration steps, else one
-        (the runs one after the other in this process, which is then faster).
+        Number of processes.  Default: the idle CPUs (:func:`idle_cpus`, at most one per
+        run) when the runs together take more than :data:`PARALLEL_MIN_STEPS` integration
+        steps, else one (the runs one after the other in this process, which is then
+        faster).  The results are the same either way.
     **common
         Keyword arguments shared by every run.
 
@@ -630,7 +647,7 @@ def simulate_many(
         return []
     if workers is not None and workers < 1:
         raise OptionError(f"workers must be at least 1, got {workers}")
-    n = workers or min(len(jobs), len(os.sched_getaffinity(0)))
+    n = workers or min(len(jobs), idle_cpus())
     if workers is None and n > 1:
         steps = sum(integration_steps(c, cmd, **kw) for c, cmd, kw in jobs)
         if steps < PARALLEL_MIN_STEPS:
