@@ -197,3 +197,33 @@ def test_usage_errors_are_one_line_with_exit_2(tmp_path):
         [sys.executable, "-m", "eftcli.cli.main", "--version"], capture_output=True, text=True
     )
     assert ok.returncode == 0 and "eft" in ok.stdout
+
+
+def test_no_plotting_library_unless_a_plot_is_asked_for(tmp_path):
+    """Commands that can plot import matplotlib only with --plot (a step of the chain that
+    writes no figure pays nothing for it)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    system = root / "pipelines" / "sdof-cart" / "system.toml"
+    runs = root / "sample_data" / "sdof-cart"
+    sweep = tmp_path / "sweep.txt"
+    steps = [
+        ["make-sweep", "--amplitude", "0.5", "--duration", "2", "--out", str(sweep)],
+        ["simulate", str(sweep), "-c", str(system), "-o", str(tmp_path / "s.h5")],
+        ["identify", "stiffness", str(runs / "static_load.csv"), "--bilinear"],
+    ]
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from eftcli.cli.main import app\n"
+        f"for args in {steps!r}:\n"
+        "    r = CliRunner().invoke(app, args)\n"
+        "    assert r.exit_code == 0, (args, r.output)\n"
+        "    if 'matplotlib' in sys.modules:\n"
+        "        print('eft', args[0], 'imported matplotlib without --plot')\n"
+        "        break\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == ""
