@@ -50,3 +50,37 @@ def test_the_command_line_chooses_agg(tmp_path):
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().splitlines()[-1].lower() == "agg" and out.is_file()
+
+
+def test_figures_written_in_background_are_the_same_files(tmp_path):
+    """Inside figures_in_background each figure is written by a child process: the same bytes
+    as written in this process, all there when the block ends; a figure that cannot be
+    written is named when the block ends (one thread: the test runs in a fresh process)."""
+    code = f"""
+import os
+from pathlib import Path
+from eftcli.plots import figures_in_background, new_figure, save_figure
+tmp = Path({str(tmp_path)!r})
+def fig(k):
+    f, ax = new_figure(1, 1, figsize=(3.0, 2.0))
+    ax.plot([0, 1, 2], [0, k, 1])
+    return f
+for k in (1, 2):
+    save_figure(fig(k), tmp / f"here{{k}}.png")
+parent = os.getpid()
+with figures_in_background(children=1):
+    for k in (1, 2):
+        save_figure(fig(k), tmp / f"bg{{k}}.png")
+for k in (1, 2):
+    assert (tmp / f"bg{{k}}.png").read_bytes() == (tmp / f"here{{k}}.png").read_bytes(), k
+assert os.getpid() == parent
+try:
+    with figures_in_background(children=1):
+        save_figure(fig(3), tmp / "missing" / "x.png")
+except OSError as exc:
+    print("raised:", exc)
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "raised: figures not written:" in res.stdout and "missing/x.png" in res.stdout
+    assert "error: figure" in res.stderr  # the child said why

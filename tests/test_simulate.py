@@ -568,14 +568,6 @@ def test_cli_simulate_rehearses_the_startup_and_takes_the_command_factor(tmp_pat
     assert res.exit_code == 0 and "DSP start-up" not in res.output
 
 
-def test_idle_cpus_is_between_one_and_the_affinity():
-    import os
-
-    from eftcli.simulate.core import idle_cpus
-
-    assert 1 <= idle_cpus() <= len(os.sched_getaffinity(0))
-
-
 def test_kernel_gives_the_plain_loop_of_the_same_equations(cfg):
     """The package's kernel and the benchmark's floor loop (one plain numba function of the
     same equations, benchmarks/floor_kernel.py) give the same force, to 1e-9 of its peak."""

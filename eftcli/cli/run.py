@@ -299,7 +299,12 @@ def _run(
     def log(text: str) -> None:
         typer.echo(text)
 
-    with _parallel(jobs) if jobs > 1 else contextlib.nullcontext(_execute) as execute:
+    from ..plots import figures_in_background
+
+    # one step at a time: each step's figure is written by a child process on a CPU the
+    # chain leaves idle while the next step runs (all written before the summary)
+    figures = figures_in_background() if jobs == 1 else contextlib.nullcontext()
+    with figures, _parallel(jobs) if jobs > 1 else contextlib.nullcontext(_execute) as execute:
         outcome = run_plan(p, tasks, execute, cwd=cwd, jobs=jobs, rerun=rerun, named=named, log=log)
     note(outcome.summary())
     report = next((t for t in tasks if t.step.target == "report"), None)

@@ -8,7 +8,6 @@ importing this module stays light.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -576,22 +575,6 @@ def integration_steps(cfg, command: Trace, **options: Any) -> int:
     return 3 * steps if options.get("check_step") else steps
 
 
-def idle_cpus() -> int:
-    """The CPUs of this process's affinity that other processes leave idle, at least 1: their
-    number minus the 1-minute load average of the others (this process counted as one).
-
-    Worker processes only help on idle CPUs; on a machine whose CPUs are all busy they add
-    their start-up and the transfer of their results, and the runs are faster one after
-    the other in this process.
-    """
-    n = len(os.sched_getaffinity(0))
-    try:
-        others = max(0.0, os.getloadavg()[0] - 1.0)
-    except OSError:  # pragma: no cover - no load average on this platform
-        others = 0.0
-    return max(1, min(n, round(n - others)))
-
-
 def _load_kernel() -> None:
     """Load the compiled kernel in this process (from numba's cache) before worker processes
     are forked, so that each inherits it instead of loading numba and the kernel again."""
@@ -622,7 +605,7 @@ def simulate_many(
         Keyword arguments of :func:`simulate` for each run, e.g.
         ``[{"level": 0.9}, {"level": 0.95}, {"level": 1.0}]`` or ``[{"delay": 0.003}, ...]``.
     workers : int or None
-        Number of processes.  Default: the idle CPUs (:func:`idle_cpus`, at most one per
+        Number of processes.  Default: the idle CPUs (:func:`eftcli.parallel.idle_cpus`, at most one per
         run) when the runs together take more than :data:`PARALLEL_MIN_STEPS` integration
         steps, else one (the runs one after the other in this process, which is then
         faster).  The results are the same either way.
@@ -647,6 +630,8 @@ def simulate_many(
         return []
     if workers is not None and workers < 1:
         raise OptionError(f"workers must be at least 1, got {workers}")
+    from ..parallel import idle_cpus
+
     n = workers or min(len(jobs), idle_cpus())
     if workers is None and n > 1:
         steps = sum(integration_steps(c, cmd, **kw) for c, cmd, kw in jobs)
