@@ -63,8 +63,13 @@ class _Background:
                 self.failed.append(path)
 
     def write(self, fig: Any, path: Path, overwrite: bool) -> None:
+        import gc
+
         self.wait(self.children - 1)
+        gc.freeze()  # the child's collections then leave the parent's objects (and pages) alone
         pid = os.fork()
+        if pid:
+            gc.unfreeze()
         if pid == 0:  # the child: render, write, leave without the parent's clean-up
             code = 1
             try:
