@@ -347,8 +347,10 @@ try:
 finally:
     if {traced!r}:
         print("MEM", tracemalloc.get_traced_memory()[1], file=sys.stderr)
-    else:
-        print("MEM", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, file=sys.stderr)
+    else:  # the high-water mark of this process (ru_maxrss would count the parent's fork)
+        hwm = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM:")]
+        kib = int(hwm[0].split()[1]) if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        print("MEM", kib * 1024, file=sys.stderr)
 """
 
 

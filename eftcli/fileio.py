@@ -49,6 +49,17 @@ def read_text(path: str | os.PathLike[str]) -> str:
         return data.decode("latin-1")
 
 
+def read_text_sha256(path: str | os.PathLike[str]) -> tuple[str, str]:
+    """:func:`read_text` and the hexadecimal SHA-256 of the same bytes (one read of the file)."""
+    p = check_input(path)
+    data = p.read_bytes()
+    digest = hashlib.sha256(data).hexdigest()
+    try:
+        return data.decode("utf-8"), digest
+    except UnicodeDecodeError:
+        return data.decode("latin-1"), digest
+
+
 def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a TOML input file (the system file, a pipeline file).
 

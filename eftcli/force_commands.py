@@ -30,7 +30,7 @@ import numpy as np
 from .constants import COMMAND_DT, G
 from .data import Provenance, Trace
 from .errors import FormatError, LimitExceededError, OptionError
-from .fileio import read_text, sha256_file, write_text
+from .fileio import read_text_sha256, sha256_file, write_text
 from .limits import COMPENSATION_BAND, MAX_ENERGY_ABOVE_BAND, MAX_PGA, MAX_SCALE, MAX_WEIGHT
 from .results import Result, quantity
 
@@ -56,7 +56,9 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
         differs from N.
     """
     p = Path(path)
-    lines, body = _head_and_body(read_text(p))
+    text, sha256 = read_text_sha256(p)
+    lines, body = _head_and_body(text)
+    del text
     if not lines or not lines[0].startswith("#"):
         raise FormatError(f"{p}: line 1: a command file starts with a note beginning with '#'")
     if len(lines) < 3:
@@ -84,7 +86,7 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
     values = _plain_values(body, n)
     if values is None:
         values = _values_line_by_line(body.splitlines(), n, p)
-    prov = Provenance(str(p), sha256_file(p), lines[0][1:].strip())
+    prov = Provenance(str(p), sha256, lines[0][1:].strip())
     return Trace(values, dt, "kip", name="force", provenance=prov)
 
 
@@ -117,7 +119,10 @@ def _plain_values(body: str, n: int) -> np.ndarray | None:
     first = data.find("\n")
     if data.count("\n") + 1 != n or not data[: first if first >= 0 else None].strip():
         return None
-    if _BLANK_LINE.search(data):
+    # an empty line; a line of blanks only needs a space or tab in the data
+    if "\n\n" in data or "\n\r\n" in data:
+        return None
+    if (" " in data or "\t" in data) and _BLANK_LINE.search(data):
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # numpy warns (not raises) on a value it cannot parse

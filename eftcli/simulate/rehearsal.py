@@ -169,14 +169,12 @@ class FileRehearsal:
         return common, per_run
 
     def provenance(self) -> dict[str, Any]:
-        """The root attributes of the HDF5 output: the files read (with their SHA-256), the
-        command gain (-) and the start-up (s)."""
-        from ..fileio import sha256_file
-
+        """The root attributes of the HDF5 output: the files read (with their SHA-256 as read),
+        the command gain (-) and the start-up (s)."""
         f = self.files
         return {
             "command_file": str(f.command),
-            "command_sha256": sha256_file(f.command),
+            "command_sha256": self.command.provenance.sha256,
             "system_file": str(f.system),
             "system_sha256": self.cfg.sha256 or "",
             "flow_table": str(f.flow) if f.flow else "linear K_v",
