@@ -165,11 +165,12 @@ def valve(
         )
     write_result(out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_valve
+        from ..plots import save_figure
+        from ..plots.identify import valve_figure
 
-        plot_valve(r, plot, force)
+        save_figure(valve_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/valve", r, inputs=[file, config])
+    record_step(store, "identify/valve", r, inputs=[file, config], outputs=[out, plot])
 
 
 def flow(
@@ -335,11 +336,12 @@ def flow(
     result = r.to_dict()
     write_result(json_out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_flow
+        from ..plots import save_figure
+        from ..plots.identify import flow_figure
 
-        plot_flow(r, plot, force)
+        save_figure(flow_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/flow", r, inputs=[*runs, config])
+    record_step(store, "identify/flow", r, inputs=[*runs, config], outputs=[out, json_out, plot])
 
 
 def stiffness(
@@ -389,11 +391,12 @@ def stiffness(
     result = r.to_dict()
     write_result(out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_stiffness
+        from ..plots import save_figure
+        from ..plots.identify import stiffness_figure
 
-        plot_stiffness(r, plot, force)
+        save_figure(stiffness_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/stiffness", r, inputs=[file])
+    record_step(store, "identify/stiffness", r, inputs=[file], outputs=[out, plot])
 
 
 def damping(
@@ -552,11 +555,14 @@ def damping(
     result = r.to_dict()
     write_result(out, result, force)
     if plot is not None:
-        from ..plots.identify import plot_damping
+        from ..plots import save_figure
+        from ..plots.identify import damping_figure
 
-        plot_damping(r, plot, force)
+        save_figure(damping_figure(r), plot, force)
         note(f"wrote {plot}")
-    record_step(store, "identify/damping", r, inputs=[file, config, stiffness_from])
+    record_step(
+        store, "identify/damping", r, inputs=[file, config, stiffness_from], outputs=[out, plot]
+    )
 
 
 def register(app: typer.Typer) -> None:

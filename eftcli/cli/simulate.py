@@ -199,16 +199,14 @@ def simulate(
     output.write(done)
     _print_rehearsal(done)
     if plot is not None:
-        from ..plots.simulate import plot_simulation
+        from ..plots import save_figure
+        from ..plots.simulate import rehearsal_figure, simulation_inputs
 
-        plot_simulation(
-            done.rehearsal,
-            done.command,
-            plot,
-            cfg=done.cfg,
-            title=f"{command_file.name}: {compensation.value} compensation",
-            overwrite=force,
+        title = f"{command_file.name}: {compensation.value} compensation"
+        fig = rehearsal_figure(
+            **simulation_inputs(done.rehearsal, done.cfg, done.command), title=title
         )
+        save_figure(fig, plot, force)
         note(f"figure {plot}")
     note(f"wrote {out}")
     step_name = "rehearse/" + _step_part(command_file.stem)
