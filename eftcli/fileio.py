@@ -39,20 +39,29 @@ def check_input(path: str | os.PathLike[str]) -> Path:
     return p
 
 
-def read_text(path: str | os.PathLike[str]) -> str:
-    """Read a text input file (UTF-8, falling back to Latin-1 for legacy records).
-
-    A UTF-8 byte-order mark (usual in files exported on Windows) is dropped.  Lines may
-    end in LF, CRLF or CR: readers split with :meth:`str.splitlines`, which takes all three.
-    """
-    p = check_input(path)
-    data = p.read_bytes()
+def _decode(data: bytes) -> str:
+    """UTF-8 (a byte-order mark dropped), falling back to Latin-1 for legacy records."""
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
         return data.decode("latin-1")
+
+
+def read_text(path: str | os.PathLike[str]) -> str:
+    """Read a text input file (UTF-8, falling back to Latin-1 for legacy records).
+
+    A UTF-8 byte-order mark (usual in files exported on Windows) is dropped.  Lines may
+    end in LF, CRLF or CR: readers split with :meth:`str.splitlines`, which takes all three.
+    """
+    return _decode(check_input(path).read_bytes())
+
+
+def read_text_sha256(path: str | os.PathLike[str]) -> tuple[str, str]:
+    """:func:`read_text` and the hexadecimal SHA-256 of the same bytes (one read of the file)."""
+    data = check_input(path).read_bytes()
+    return _decode(data), hashlib.sha256(data).hexdigest()
 
 
 def csv_rows(text: str, source: object) -> Iterator[tuple[int, list[str]]]:

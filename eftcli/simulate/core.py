@@ -8,7 +8,6 @@ importing this module stays light.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -417,29 +416,39 @@ def simulate(
             )
         out_every = int(round(m))
     rng = np.random.default_rng(seed)
-    dsp_noise = np.zeros((nper + 1, 3))
-    if compensation != "none":
-        f0, v0, s0 = noise.offsets
+    # the DSP's input noise: one row per sample, or one row for all (offsets only, or no
+    # noise at all; with any sensor noise the draws are made as always, so that a seed gives
+    # the same channel noise whatever else is noisy)
+    f0, v0, s0 = noise.offsets
+    rms = (noise.force, noise.displacement, noise.velocity, noise.spool)
+    noisy = compensation != "none" and any(v > 0 for v in rms)
+    dsp_noise = np.array([[f0, v0, s0]], dtype=float)
+    if noisy:
+        dsp_noise = np.empty((nper + 1, 3))
         dsp_noise[:, 0] = f0 + noise.force * rng.standard_normal(nper + 1)
         dsp_noise[:, 1] = v0 + noise.velocity * rng.standard_normal(nper + 1)
         dsp_noise[:, 2] = s0 + noise.spool * rng.standard_normal(nper + 1)
+    elif compensation == "none":
+        dsp_noise[:] = 0.0
     y0 = np.zeros(5)
     y0[0] = float(initial_displacement)
     if initial_force:
         if not math.isfinite(initial_force) or control != "force":
             raise OptionError("an initial force disturbance needs force control and a finite value")
         y0[2] = float(initial_force) / plant.area
+    prm = plant.packed()
+    fs, fq = np.array(plant.flow_spool), np.array(plant.flow_flow)
+    dpk = dsp.packed()
+    cfs, cfq = dsp.curve()
 
     def run_at(nsub_: int, every: int) -> tuple[np.ndarray, int]:
         n_out = (nper * nsub_) // every + 1
-        out = np.zeros((n_out, len(_COLUMNS)))
-        fs, fq = np.array(plant.flow_spool), np.array(plant.flow_flow)
-        cfs, cfq = dsp.curve()
+        out = np.empty((len(_COLUMNS), n_out))
         status, nsat, got = kernel.simulate_kernel(
-            plant.packed(),
+            prm,
             fs,
             fq,
-            dsp.packed(),
+            dpk,
             cfs,
             cfq,
             samples,
@@ -449,7 +458,6 @@ def simulate(
             nper,
             every,
             y0.copy(),
-            np.zeros((8, 5)),
             dsp_noise,
             out,
             None if control == "force" else np.zeros(1),
@@ -460,15 +468,17 @@ def simulate(
                 f"the simulation diverged ({what}) with step {period / nsub_:g} s; "
                 "give a smaller --step"
             )
-        return out[:got], int(nsat)
+        out.setflags(write=False)  # its rows become the run's channels (Run.adopt)
+        return out[:, :got], int(nsat)
 
     out, nsat = run_at(nsub, out_every)
     check = None
     if check_step:
         fine, _ = run_at(2 * nsub, 2 * out_every)
-        n = min(len(fine), len(out))
-        change = float(np.max(np.abs(fine[:n, 1] - out[:n, 1])))
-        peak = float(np.max(np.abs(out[:, 1])))
+        n = min(fine.shape[1], out.shape[1])
+        change = float(np.max(np.abs(fine[1, :n] - out[1, :n])))
+        del fine
+        peak = float(np.max(np.abs(out[1])))
         rel = change / peak if peak > 0 else 0.0
         check = ConvergenceCheck(h, change, peak, rel)
         if rel > CONVERGENCE_TOLERANCE:
@@ -477,9 +487,13 @@ def simulate(
                 f"{100 * rel:.3g}% of its peak (limit {100 * CONVERGENCE_TOLERANCE:g}%); "
                 "give a smaller --step"
             )
-    channels = {name: out[:, i].copy() for i, name in enumerate(_COLUMNS)}
-    # the command as given (the controller received command_gain times it)
-    channels["command"] = out[:, 0] / float(command_gain)
+    # each channel a row of the kernel's output, handed to the Run without a copy
+    channels = dict(zip(_COLUMNS, out, strict=True))
+    if command_gain != 1.0:
+        # the command as given (the controller received command_gain times it)
+        command_row = out[0].copy()
+        command_row /= float(command_gain)
+        channels["command"] = command_row
     sensors = (
         ("force", noise.force),
         ("displacement", noise.displacement),
@@ -492,7 +506,7 @@ def simulate(
     units = dict(CHANNEL_UNITS)
     units["command"] = {"force": "kip", "displacement": "in", "valve": "V", "free": "kip"}[control]
     src = command.provenance.source
-    run = Run(
+    run = Run.adopt(
         channels,
         h * out_every,
         units,
@@ -536,6 +550,42 @@ def _run_one(args: tuple[Any, Trace, dict[str, Any]]) -> SimulationResult:
     return simulate(cfg, command, **kwargs)
 
 
+#: Integration steps (all runs together) below which :func:`simulate_many` runs the variants
+#: one after the other in this process: starting the worker processes and sending their
+#: results back costs about as much as this many steps (``benchmarks/bench_simulate.py``).
+PARALLEL_MIN_STEPS = 2_000_000
+
+
+def integration_steps(cfg, command: Trace, **options: Any) -> int:
+    """The RK4 steps :func:`simulate` takes for ``command`` with ``options`` (an estimate
+    of its cost: the step-halving check and the DSP start-up included)."""
+    plant = PlantParams.from_config(
+        cfg,
+        options.get("flow"),
+        valve_model=options.get("valve_model", "second-order"),
+        control=options.get("control", "force"),
+        load=options.get("load", "structure"),
+        p_gain=options.get("p_gain"),
+        d_gain=options.get("d_gain"),
+    )
+    period = cfg.require("compensation.sample_period", "simulation")
+    nsub = _substeps(period, options.get("step"), fastest_rate(plant))
+    duration = command.duration + (options.get("startup") or 0.0)
+    steps = round(duration / period) * nsub
+    return 3 * steps if options.get("check_step") else steps
+
+
+def _load_kernel() -> None:
+    """Load the compiled kernel in this process (from numba's cache) before worker processes
+    are forked, so that each inherits it instead of loading numba and the kernel again."""
+    from .kernel import simulate_kernel
+
+    if not simulate_kernel.signatures:
+        from .warmup import warm_up_simulator
+
+        warm_up_simulator()
+
+
 def simulate_many(
     cfg,
     command: Trace,
@@ -544,7 +594,8 @@ def simulate_many(
     workers: int | None = None,
     **common: Any,
 ) -> list[SimulationResult]:
-    """Run several simulations that differ in a few options, in parallel processes.
+    """Run several simulations that differ in a few options, in parallel processes when
+    that is faster.
 
     Parameters
     ----------
@@ -554,7 +605,10 @@ def simulate_many(
         Keyword arguments of :func:`simulate` for each run, e.g.
         ``[{"level": 0.9}, {"level": 0.95}, {"level": 1.0}]`` or ``[{"delay": 0.003}, ...]``.
     workers : int or None
-        Number of processes (default: the CPUs available, at most one per run).
+        Number of processes.  Default: the idle CPUs (:func:`eftcli.parallel.idle_cpus`, at most one per
+        run) when the runs together take more than :data:`PARALLEL_MIN_STEPS` integration
+        steps, else one (the runs one after the other in this process, which is then
+        faster).  The results are the same either way.
     **common
         Keyword arguments shared by every run.
 
@@ -562,16 +616,31 @@ def simulate_many(
     -------
     list of SimulationResult
         In the order of ``variants``.
+
+    Notes
+    -----
+    The workers are forked (where the platform allows) after this process has loaded the
+    compiled kernel, so they start without importing numba or loading the kernel again.
     """
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     jobs = [(cfg, command, {**common, **dict(v)}) for v in variants]
     if not jobs:
         return []
-    n = workers or min(len(jobs), len(os.sched_getaffinity(0)))
-    if n < 1:
-        raise OptionError(f"workers must be at least 1, got {n}")
+    if workers is not None and workers < 1:
+        raise OptionError(f"workers must be at least 1, got {workers}")
+    from ..parallel import idle_cpus
+
+    n = workers or min(len(jobs), idle_cpus())
+    if workers is None and n > 1:
+        steps = sum(integration_steps(c, cmd, **kw) for c, cmd, kw in jobs)
+        if steps < PARALLEL_MIN_STEPS:
+            n = 1
     if n == 1 or len(jobs) == 1:
         return [_run_one(j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    _load_kernel()
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork") if "fork" in methods else None
+    with ProcessPoolExecutor(max_workers=n, mp_context=context) as pool:
         return list(pool.map(_run_one, jobs))
