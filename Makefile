@@ -20,7 +20,7 @@ STAMP := $(VENV)/.installed
 PIPELINE ?= sdof-cart
 
 STEPS := system valve flow structure gain flow-test commands check header compensator rehearse test-import evaluate diagnose report
-.PHONY: venv test lint format bench clean clean-pipeline help demo sample-data $(STEPS)
+.PHONY: venv test lint format bench fuzz clean clean-pipeline help demo sample-data $(STEPS)
 
 venv: $(STAMP)
 
@@ -28,6 +28,9 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@# Byte-compile eftcli: where .pyc files cannot be written at run time, every start
+	@# would otherwise compile the modules it imports.
+	$(PY) -m compileall -q eftcli
 	@# Compile the simulator's numba kernels once so that every later run starts fast.
 	-$(PY) -m eftcli.simulate.warmup
 	touch $(STAMP)
@@ -36,15 +39,19 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check eftcli tests benchmarks
-	$(VENV)/bin/ruff format --check eftcli tests benchmarks
+	$(VENV)/bin/ruff check eftcli tests benchmarks fuzz
+	$(VENV)/bin/ruff format --check eftcli tests benchmarks fuzz
 
 format: $(STAMP)
-	$(VENV)/bin/ruff format eftcli tests benchmarks
-	$(VENV)/bin/ruff check --fix eftcli tests benchmarks
+	$(VENV)/bin/ruff format eftcli tests benchmarks fuzz
+	$(VENV)/bin/ruff check --fix eftcli tests benchmarks fuzz
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py
+
+# 10,000+ mutated inputs per reader and 200 kill -9 of campaign writers (fuzz/run.py).
+fuzz: $(STAMP)
+	$(PY) -m fuzz.run
 
 clean:
 	rm -rf build .pytest_cache
@@ -57,6 +64,7 @@ help: $(STAMP)
 	@echo "make <step> [PIPELINE=...]      one step and what it needs, each re-run only when out of date:"
 	@$(EFT) run --list
 	@echo "make sample-data  regenerate sample_data/ with eft synth; make clean-pipeline removes build/$(PIPELINE)"
+	@echo "make fuzz  10,000+ mutated inputs per reader, 200 kill -9 of campaign writers"
 
 # The whole chain, and one target per Appendix 3 step (eft run runs what the step needs).
 demo: $(STAMP)

@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 import os
 import re
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,9 +31,18 @@ import numpy as np
 
 from .constants import COMMAND_DT, G
 from .data import Provenance, Trace
-from .errors import FormatError, LimitExceededError, OptionError
-from .fileio import read_text, sha256_file, write_text
-from .limits import COMPENSATION_BAND, MAX_ENERGY_ABOVE_BAND, MAX_PGA, MAX_SCALE, MAX_WEIGHT
+from .errors import FormatError, LimitExceededError, OptionError, quoted
+from .fileio import read_text_sha256, refuse_non_finite, sha256_file, write_text
+from .limits import (
+    COMPENSATION_BAND,
+    MAX_COMMAND_FORCE,
+    MAX_ENERGY_ABOVE_BAND,
+    MAX_PGA,
+    MAX_SAMPLES,
+    MAX_SCALE,
+    MAX_WEIGHT,
+    TIME_STEP,
+)
 from .results import Result, detail, quantity
 
 #: Lines 4-10 of a command file are blank; values start on this line (1-based).
@@ -39,8 +50,28 @@ FIRST_VALUE_LINE = 11
 
 
 # -- reading and writing ---------------------------------------------------------------------
+#: Longest note line (line 1) accepted and written, characters.
+MAX_NOTE_CHARS = 4096
+_COUNT = re.compile(r"^\+?[0-9]{1,30}$")
+
+
+def _check_values(
+    values: np.ndarray, where: Callable[[int], str], error: type[Exception] = FormatError
+) -> None:
+    """Every force finite and within :data:`~eftcli.limits.MAX_COMMAND_FORCE` (kip)."""
+    limit = MAX_COMMAND_FORCE.value
+    bad = np.flatnonzero(~(np.abs(values) <= limit))
+    if bad.size:
+        k = int(bad[0])
+        raise error(
+            f"{where(k)}: force {values[k]:g} kip is beyond the physical range +-{limit:g} kip"
+        )
+
+
 def read_command(path: str | os.PathLike[str]) -> Trace:
     """Read an Appendix 5 command file.
+
+    A UTF-8 byte-order mark and LF, CRLF or CR line ends are accepted.
 
     Returns
     -------
@@ -50,38 +81,99 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
     Raises
     ------
     FormatError
-        Naming the file and line: a first line without ``#``, a non-integer or
-        non-positive N, a non-positive or non-numeric time step, a non-blank line
-        among lines 4-10, a non-numeric or non-finite value, or a value count that
-        differs from N.
+        Naming the file and line: a first line without ``#`` (or longer than
+        :data:`MAX_NOTE_CHARS`), an N that is not an integer from 2 to
+        :data:`~eftcli.limits.MAX_SAMPLES`, a time step that is not a number within
+        :data:`~eftcli.limits.TIME_STEP`, a non-blank line among lines 4-10, a value that is
+        not a number or beyond +-1e9 kip, or a value count that differs from N.
     """
     p = Path(path)
-    lines = read_text(p).splitlines()
+    text, sha256 = read_text_sha256(p)
+    lines, body = _head_and_body(text)
+    del text
     if not lines or not lines[0].startswith("#"):
         raise FormatError(f"{p}: line 1: a command file starts with a note beginning with '#'")
+    if len(lines[0]) > MAX_NOTE_CHARS:
+        raise FormatError(
+            f"{p}: line 1: the note has {len(lines[0])} characters, at most {MAX_NOTE_CHARS}"
+        )
     if len(lines) < 3:
         raise FormatError(f"{p}: too short: expected N on line 2 and the time step on line 3")
     n_text, dt_text = lines[1].strip(), lines[2].strip()
-    try:
-        n = int(n_text)
-    except ValueError:
-        raise FormatError(
-            f"{p}: line 2: number of points must be an integer, got {n_text!r}"
-        ) from None
+    if not _COUNT.match(n_text):
+        raise FormatError(f"{p}: line 2: number of points must be an integer, got {quoted(n_text)}")
+    n = int(n_text)
     if n < 2:
         raise FormatError(f"{p}: line 2: number of points must be at least 2, got {n}")
+    if n > MAX_SAMPLES.value:
+        raise FormatError(f"{p}: line 2: N = {n} points; {MAX_SAMPLES.rule}")
     try:
         dt = float(dt_text)
     except ValueError:
-        raise FormatError(f"{p}: line 3: time step must be a number (s), got {dt_text!r}") from None
-    if not (math.isfinite(dt) and dt > 0):
-        raise FormatError(f"{p}: line 3: time step must be positive, got {dt_text!r}")
+        raise FormatError(
+            f"{p}: line 3: time step must be a number (s), got {quoted(dt_text)}"
+        ) from None
+    dt = TIME_STEP.check(dt, f"{p}: line 3", FormatError)
     for i in range(3, FIRST_VALUE_LINE - 1):
         if i < len(lines) and lines[i].strip():
             raise FormatError(
-                f"{p}: line {i + 1}: lines 4-10 must be blank, got {lines[i].strip()!r}"
+                f"{p}: line {i + 1}: lines 4-10 must be blank, got {quoted(lines[i].strip())}"
             )
-    body = lines[FIRST_VALUE_LINE - 1 :]
+    values = _plain_values(body, n)
+    if values is None:
+        values = _values_line_by_line(body.splitlines(), n, p)
+    _check_values(values, lambda k: f"{p}: line {FIRST_VALUE_LINE + k}")
+    prov = Provenance(str(p), sha256, lines[0][1:].strip())
+    return Trace(values, dt, "kip", name="force", provenance=prov)
+
+
+#: Line boundaries as ``str.splitlines`` sees them.
+_LINE_END = re.compile(r"\r\n|[\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029]")
+#: A blank (or blanks-only) line between two line ends.
+_BLANK_LINE = re.compile(r"\n[ \t\r]*\n")
+
+
+def _head_and_body(text: str) -> tuple[list[str], str]:
+    """The header (lines 1 to 10, as ``splitlines`` gives them) and the rest of the text, without
+    splitting the values into one string per line (a long command holds millions)."""
+    for k, m in enumerate(_LINE_END.finditer(text), start=1):
+        if k == FIRST_VALUE_LINE - 1:
+            return text[: m.end()].splitlines(), text[m.end() :]
+    return text.splitlines(), ""
+
+
+def _plain_values(body: str, n: int) -> np.ndarray | None:
+    """The values of a well-formed data section at numpy speed: ``n`` lines of one finite
+    number each (ASCII, ``\n`` or ``\r\n`` line ends), then nothing but blank lines.
+
+    ``None`` for anything else: :func:`_values_line_by_line` then names the first bad line.
+    """
+    if not body.isascii() or any(c in body for c in "\v\f\x1c\x1d\x1e"):
+        return None
+    if "\r" in body and body.count("\r") != body.count("\r\n"):
+        return None
+    data = body.rstrip()
+    first = data.find("\n")
+    if data.count("\n") + 1 != n or not data[: first if first >= 0 else None].strip():
+        return None
+    # an empty line; a line of blanks only needs a space or tab in the data
+    if "\n\n" in data or "\n\r\n" in data:
+        return None
+    if (" " in data or "\t" in data) and _BLANK_LINE.search(data):
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy warns (not raises) on a value it cannot parse
+        try:
+            values = np.fromstring(data, sep="\n")
+        except (ValueError, DeprecationWarning):
+            return None
+    if values.size != n or not np.all(np.isfinite(values)):
+        return None  # e.g. two numbers on one line and none on another
+    return values
+
+
+def _values_line_by_line(body: list[str], n: int, p: Path) -> np.ndarray:
+    """The ``n`` values of the data section, line by line, naming the first bad line."""
     values = np.empty(n)
     count = 0
     for j, raw in enumerate(body):
@@ -96,15 +188,14 @@ def read_command(path: str | os.PathLike[str]) -> Trace:
         try:
             v = float(text)
         except ValueError:
-            raise FormatError(f"{p}: line {lineno}: not a number: {text!r}") from None
+            raise FormatError(f"{p}: line {lineno}: not a number: {quoted(text)}") from None
         if not math.isfinite(v):
-            raise FormatError(f"{p}: line {lineno}: non-finite value {text!r}")
+            raise FormatError(f"{p}: line {lineno}: non-finite value {quoted(text)}")
         values[count] = v
         count += 1
     if count != n:
         raise FormatError(f"{p}: line 2 says N={n} but the file holds {count} values")
-    prov = Provenance(str(p), sha256_file(p), lines[0][1:].strip())
-    return Trace(values, dt, "kip", name="force", provenance=prov)
+    return values
 
 
 _NOTE_MASS = re.compile(r"mass ([-+0-9.eE]+) kip\*s\^2/in")
@@ -120,8 +211,11 @@ def mass_warnings(trace: Trace, mass: float) -> list[str]:
     m = _NOTE_MASS.search(trace.provenance.description)
     if m is None:
         return []
-    made_for = float(m.group(1))
-    if abs(made_for - mass) <= 0.01 * mass:
+    try:
+        made_for = float(m.group(1))
+    except ValueError:  # e.g. "mass 1.2.3": a damaged note is not compared
+        return []
+    if not math.isfinite(made_for) or abs(made_for - mass) <= 0.01 * mass:
         return []
     return [
         f"{Path(trace.provenance.source).name} was made for a mass of {made_for:.6g} kip*s^2/in, "
@@ -130,11 +224,30 @@ def mass_warnings(trace: Trace, mass: float) -> list[str]:
     ]
 
 
-def format_command(trace: Trace, note: str) -> str:
-    """Return the Appendix 5 text of a force trace (values with 10 significant digits)."""
+def format_command(trace: Trace, note: str, what: str = "command file") -> str:
+    """Return the Appendix 5 text of a force trace (values with 10 significant digits).
+
+    The last line of defence before a file the signal generator plays: the trace must
+    read back with :func:`read_command` - from 2 to :data:`~eftcli.limits.MAX_SAMPLES`
+    finite forces within +-1e9 kip at a time step within :data:`~eftcli.limits.TIME_STEP`.
+
+    Raises
+    ------
+    NonFiniteValueError
+        For a NaN or infinite force.
+    OptionError
+        For forces not in kip, a point count, force or time step out of range.
+    """
     if trace.units != "kip":
         raise OptionError(f"a command file holds forces in kip, got {trace.units}")
+    refuse_non_finite(trace.samples, what)
+    if not 2 <= trace.npts <= MAX_SAMPLES.value:
+        raise OptionError(f"{what}: holds 2 to {MAX_SAMPLES.value:g} points, got {trace.npts}")
+    TIME_STEP.check(trace.dt, what, OptionError)
+    _check_values(trace.samples, lambda k: f"{what}, point {k + 1}", OptionError)
     note_line = "# " + " ".join(note.split())  # one line: newlines in the note are folded
+    if len(note_line) > MAX_NOTE_CHARS:
+        note_line = note_line[: MAX_NOTE_CHARS - 3] + "..."
     values = [_fmt_value(v) for v in trace.samples]
     return (
         "\n".join([note_line, str(trace.npts), repr(float(trace.dt)), *([""] * 7), *values]) + "\n"
@@ -155,7 +268,7 @@ def write_command(
     OutputExistsError
         If ``path`` exists and ``overwrite`` is false.
     """
-    return write_text(path, format_command(trace, note), overwrite)
+    return write_text(path, format_command(trace, note, f"command file {path}"), overwrite)
 
 
 # -- generation ------------------------------------------------------------------------------
@@ -545,8 +658,8 @@ def make_sweep(
 
 
 @dataclass(frozen=True)
-class CommandContent(Result):
-    """How fast a force command changes and how much of it lies above the compensation band.
+class CommandRates(Result):
+    """How fast a force command changes, against the fastest a band-limited command can.
 
     A command band-limited to f_b with peak |u| = M cannot change faster than 2 pi f_b M
     (Bernstein's inequality): a sample-to-sample rate beyond that is a step or jump the
@@ -564,9 +677,6 @@ class CommandContent(Result):
     )
     jumps: int = quantity("samples", "", "sample-to-sample changes faster than rate_limit")
     band: float = quantity("Hz", COMPENSATION_BAND.source, "compensation band f_b")
-    energy_above_band: float = quantity(
-        "-", "", "share of the command's energy (sum |U(f)|^2) above the band"
-    )
 
     def jump_warning(self, source: str) -> str:
         """One line about the command's jumps (empty when there are none)."""
@@ -577,6 +687,16 @@ class CommandContent(Result):
             f"{self.jumps} sample(s) faster than the {self.rate_limit:.4g} kip/s a command within "
             f"0-{self.band:g} Hz can reach): a step the servo-system cannot follow"
         )
+
+
+@dataclass(frozen=True)
+class CommandContent(CommandRates):
+    """How fast a force command changes (:class:`CommandRates`) and how much of it lies above
+    the compensation band."""
+
+    energy_above_band: float = quantity(
+        "-", "", "share of the command's energy (sum |U(f)|^2) above the band"
+    )
 
     def band_warning(self, source: str) -> str:
         """One line when more than :data:`~eftcli.limits.MAX_ENERGY_ABOVE_BAND` lies above the band."""
@@ -589,8 +709,8 @@ class CommandContent(Result):
         )
 
 
-def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandContent:
-    """Rate of change and content above ``band`` (Hz) of a force command (kip); see :class:`CommandContent`."""
+def command_rates(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandRates:
+    """Rate of change of a force command (kip) against ``band`` (Hz); see :class:`CommandRates`."""
     if not (math.isfinite(band) and band > 0):
         raise OptionError(f"compensation band must be positive, got {band!r} Hz")
     u = np.asarray(trace.samples, dtype=float)
@@ -600,19 +720,47 @@ def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> Comm
     k = int(np.argmax(rates)) if rates.size else 0
     # a tolerance of a part in 10^9 of the limit keeps rounding from calling a sine a jump
     jumps = int(np.count_nonzero(rates > limit * (1 + 1e-9)))
-    f, amp = fourier_amplitude(trace)
-    energy = amp**2
-    total = float(np.sum(energy))
-    share = float(np.sum(energy[f > band]) / total) if total > 0 else 0.0
-    return CommandContent(
+    return CommandRates(
         peak=peak,
         max_rate=float(rates[k]) if rates.size else 0.0,
         rate_time=float((k + 1) * trace.dt),
         rate_limit=limit,
         jumps=jumps,
         band=float(band),
-        energy_above_band=share,
     )
+
+
+def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandContent:
+    """Rate of change and content above ``band`` (Hz) of a force command (kip); see :class:`CommandContent`."""
+    rates = command_rates(trace, band)
+    f, amp = fourier_amplitude(trace)
+    energy = amp**2
+    total = float(np.sum(energy))
+    share = float(np.sum(energy[f > band]) / total) if total > 0 else 0.0
+    return CommandContent(**rates.__dict__, energy_above_band=share)
+
+
+def fft_length(n: int) -> int:
+    """The smallest length >= ``n`` with no prime factor above 5, where an FFT is fast.
+
+    A record or simulation of N + 1 samples often has a prime length, whose FFT costs tens of
+    times that of a smooth one; zero-padding to this length samples the same spectrum (the
+    transform of the finite signal) slightly more finely.
+    """
+    best = 1
+    while best < n:
+        best *= 2
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
 
 
 @dataclass(frozen=True)
@@ -652,10 +800,13 @@ def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
 __all__ = [
     "CommandContent",
     "CommandFile",
+    "CommandRates",
     "CommandResult",
     "SweepResult",
     "command_content",
+    "command_rates",
     "format_command",
+    "fft_length",
     "fourier_amplitude",
     "make_command",
     "make_sweep",

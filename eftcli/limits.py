@@ -9,6 +9,7 @@ ranges) belong in the system file, not here: these are the procedure's own.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -69,6 +70,24 @@ class Window:
         """The rule with its ends and source."""
         unit = "" if self.unit == "-" else f" {self.unit}"
         return f"{self.rule} ({self.low:g}-{self.high:g}{unit}, {self.source})"
+
+    def check(self, value: float, where: str, error: type[Exception]) -> float:
+        """Return ``value`` as a float when it is a finite number within the window, else
+        raise ``error`` naming ``where``, the value (40 characters at most) and the ends."""
+        try:
+            v = float(value)
+        except (OverflowError, TypeError, ValueError):
+            v = math.nan
+        if not (math.isfinite(v) and self.contains(v)):
+            from .errors import quoted
+
+            shown = f"{value:g}" if isinstance(value, float) else quoted(value, 40)
+            unit = "" if self.unit == "-" else f" {self.unit}"
+            raise error(
+                f"{where}: {shown}{unit} is outside {self.low:g} to {self.high:g}{unit} "
+                f"({self.rule})"
+            )
+        return v
 
 
 #: Peak effective force as a fraction of the actuator's load capacity.
@@ -214,6 +233,85 @@ MAX_COMMAND_DURATION = Limit(
     300.0, "s", "eftcli", "a command of at most 300 s (longer than any strong motion)"
 )
 
+#: Fewest cycles of motion a free-vibration fit accepts: an exponential (viscous) and a
+#: linear (Coulomb) decay envelope - the two the fit separates (Section 2.1, Eq. 3.38) -
+#: agree on any two peaks, so they can only be told apart over several cycles.
+MIN_FREE_VIBRATION_CYCLES = Limit(
+    3.0,
+    "cycles",
+    "eftcli (Section 4.4, Fig. 4.11: viscous damping and friction from the decay)",
+    "a free-vibration fit needs at least 3 cycles of motion",
+)
+
+# -- what a reader accepts ---------------------------------------------------------------
+# Every number a reader parses is finite and within the physical range of what it is; the
+# ranges are generous (a wrong unit or a damaged file is far outside them), and beyond them
+# the arithmetic of the procedure would overflow or lose its meaning.
+
+#: Time step of a lab run or a command file.
+TIME_STEP = Window(
+    1e-5,
+    1.0,
+    "s",
+    "eftcli: 100 kHz to 1 Hz (the thesis samples at 200 Hz to 2 kHz; commands at 2 ms, Section 6.1.2)",
+    "the time step of a lab run or command file",
+)
+#: Most samples of a lab run (per channel) or points of a command file.
+MAX_SAMPLES = Limit(
+    20_000_000,
+    "samples",
+    "eftcli (160 MB per channel; 11 h at the 2 ms of Section 6.1.2)",
+    "a lab run or command holds at most 2e7 samples",
+)
+#: Largest |force| a command file holds (read or written).  Wider than a measured force
+#: (:data:`MAX_MAGNITUDE`): ``eft make-command --allow-unusual`` writes what it is asked,
+#: and ``eft check`` then fails it on capacity; beyond this it is a runaway scale or damage.
+MAX_COMMAND_FORCE = Limit(
+    1e9, "kip", "eftcli", "a command's forces within +-1e9 kip (a damaged file, or a runaway scale)"
+)
+#: Largest |time| of a lab run's time column (absolute time stamps of a data logger fit).
+MAX_TIME = Limit(1e10, "s", "eftcli (about 300 years)", "times within +-1e10 s")
+#: Most points of a flow table (the thesis's have 21; the DSP holds them in arrays).
+MAX_FLOW_TABLE_POINTS = Limit(
+    1001,
+    "points",
+    "eftcli (Table A3.1 has 21; Appendix 6 MAXPTS)",
+    "a flow table has at most 1001 points",
+)
+#: Closest two spool points of a flow table may be (Table A3.1's are 0.1 apart); closer,
+#: the table's slope - the flow gain the compensation divides by - loses its meaning.
+MIN_SPOOL_SPACING = Limit(
+    0.001,
+    "-",
+    "eftcli (Table A3.1: points 0.1 apart)",
+    "flow-table spool points at least 0.001 apart",
+)
+#: Smallest flow step between neighbouring points of a strictly increasing flow table (the
+#: inverse of Section 5.5.2 divides by it).
+MIN_FLOW_STEP = Limit(
+    0.001, "in^3/s", "eftcli (Section 5.5.2)", "flow-table flows at least 0.001 in^3/s apart"
+)
+#: Largest |value| of a measured channel, by the project unit it is in: a thousand times
+#: what any EFT lab measures, so a value beyond it is a unit mistake or a damaged file.
+MAX_MAGNITUDE: dict[str, float] = {
+    "in": 1e3,
+    "in/s": 1e4,
+    "in/s^2": 1e6,
+    "kip": 1e5,
+    "fraction": 10.0,
+    "V": 1e3,
+    "ksi": 1e3,
+    "in^3/s": 1e6,
+}
+#: Largest |value| of a channel in any other unit (beyond it squares and sums overflow).
+MAX_MAGNITUDE_OTHER = 1e12
+
+
+def max_magnitude(unit: str) -> float:
+    """Largest |value| a reader accepts for a channel in ``unit`` (:data:`MAX_MAGNITUDE`)."""
+    return MAX_MAGNITUDE.get(unit, MAX_MAGNITUDE_OTHER)
+
+
 # -- after the test: the evaluation and the shakedown diagnosis (eftcli.posttest) --------
 #: Force/command Fourier amplitude ratio near f_n that an evaluated test must reach, and
 #: must not exceed (defaults of the system file's ``[evaluation]`` table).
@@ -282,6 +380,17 @@ P_GAIN_MARGIN = Limit(
 )
 
 __all__ = [
+    "MAX_COMMAND_FORCE",
+    "MAX_FLOW_TABLE_POINTS",
+    "MAX_MAGNITUDE",
+    "MAX_MAGNITUDE_OTHER",
+    "MAX_SAMPLES",
+    "MAX_TIME",
+    "MIN_FLOW_STEP",
+    "MIN_FREE_VIBRATION_CYCLES",
+    "MIN_SPOOL_SPACING",
+    "TIME_STEP",
+    "max_magnitude",
     "COMMAND_FACTOR_TOLERANCE",
     "DELAY_TOLERANCE",
     "DISPLACEMENT_DEVIATION",

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import LINE_END_VARIANTS, line_end_variant
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -265,6 +266,71 @@ def test_mass_warnings_compare_the_note_with_the_system_mass(tmp_path):
     assert mass_warnings(read_command(path), 0.04) == []  # a sweep has no mass to compare
 
 
+# -- the validation boundary of the reader, and the writer's last line of defence ---------------
+_HEAD = "# n\n{n}\n{dt}\n\n\n\n\n\n\n\n"
+
+
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        (
+            _HEAD.format(n="100000000000000000000", dt=0.01) + "0\n1\n0\n",
+            r"line 2: N = 1\d+ points; .*at most 2e7",
+        ),
+        (
+            _HEAD.format(n="1e3", dt=0.01) + "0\n1\n0\n",
+            r"line 2: number of points must be an integer, got '1e3'",
+        ),
+        (
+            _HEAD.format(n=3, dt=1e308) + "0\n1\n0\n",
+            r"line 3: 1e\+308 s is outside 1e-05 to 1 s \(the time step of a lab run",
+        ),
+        (
+            _HEAD.format(n=3, dt=0.01) + "0\n1e308\n0\n",
+            r"line 12: force 1e\+308 kip is beyond the physical range \+-1e\+09 kip",
+        ),
+        (
+            _HEAD.format(n=3, dt=0.01) + "0\n" + "x" * 200_000 + "\n0\n",
+            r"line 12: not a number: 'x{80}'\.\.\. \(200000 characters\)$",
+        ),
+        (
+            "#" + "n" * 5000 + "\n3\n0.01\n\n\n\n\n\n\n\n0\n1\n0\n",
+            r"line 1: the note has 5001 characters",
+        ),
+    ],
+)
+def test_reader_refuses_out_of_range_numbers(tmp_path, text, match):
+    p = tmp_path / "c.txt"
+    p.write_text(text)
+    with pytest.raises(FormatError, match=match):
+        read_command(p)
+
+
+@pytest.mark.parametrize("variant", LINE_END_VARIANTS)
+def test_reader_takes_a_bom_and_any_line_end(tmp_path, variant):
+    data = line_end_variant((_HEAD.format(n=3, dt=0.01) + "0\n1.5\n0\n").encode(), variant)
+    p = tmp_path / "c.txt"
+    p.write_bytes(data)
+    tr = read_command(p)
+    assert tr.samples.tolist() == [0.0, 1.5, 0.0] and tr.dt == 0.01
+
+
+def test_writer_refuses_non_finite_and_out_of_range_forces(tmp_path):
+    from eftcli.errors import NonFiniteValueError
+
+    out = tmp_path / "c.txt"
+    with pytest.raises(
+        NonFiniteValueError,
+        match=r"command file .*c.txt: refusing to write a non-finite value \(nan",
+    ):
+        write_command(out, Trace([0.0, np.nan, 0.0], 0.01, "kip"), "n")
+    with pytest.raises(OptionError, match=r"force -1.9e\+70 kip is beyond"):
+        write_command(out, Trace([0.0, -1.9e70, 0.0], 0.01, "kip"), "n")
+    with pytest.raises(OptionError, match="time step"):
+        write_command(out, Trace([0.0, 1.0, 0.0], 5.0, "kip"), "n")
+    assert not out.exists()
+
+
 # -- rate of change and content (eft check's command rows), unusual inputs --------------------
 def test_command_content_bernstein_bound_and_energy_share():
     from eftcli.force_commands import command_content
@@ -320,6 +386,47 @@ def test_peak_shortfall_of_a_record_off_the_output_grid():
     assert res.peak_shortfall == pytest.approx(0.2, abs=1e-9)
     on_grid = make_command(_record(vals, dt=0.01), mass=0.04, scale=1.0, taper=0.0)
     assert on_grid.peak_shortfall == 0.0
+
+
+# the data section as the reader meets it: numbers in many spellings (mostly clean), blanks,
+# junk, the line ends str.splitlines knows; N near the number of lines
+_CLEAN = ["0", "1.5", "-2.5e-3", "+.5", "7.", "1e5", " 4 ", "\t3"]
+_TOKENS = st.sampled_from(_CLEAN * 6 + ["1_0", "nan", "inf", "1.5 2", "x", "", "  ", "1,5"])
+_ENDS = st.sampled_from(["\n"] * 8 + ["\r\n"] * 3 + ["\r", "\x0c\n", "\u2028", "\n\n"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_TOKENS, _ENDS), min_size=0, max_size=8), st.sampled_from([-1, 0, 0, 1]))
+def test_fast_data_section_agrees_with_the_line_by_line_reader(pairs, dn):
+    """The numpy-speed path reads only what the line-by-line reader reads, and the same values;
+    anything else falls back to it (so every error still names its line)."""
+    from eftcli.force_commands import _plain_values, _values_line_by_line
+
+    n = max(2, len(pairs) + dn)
+    body = "".join(tok + end for tok, end in pairs)
+    fast = _plain_values(body, n)
+    try:
+        slow = _values_line_by_line(body.splitlines(), n, Path("c.txt"))
+    except FormatError:
+        slow = None
+    if fast is not None:
+        assert slow is not None, f"fast path accepted what the reader rejects: {body!r}"
+        np.testing.assert_array_equal(fast, slow)
+
+
+def test_long_command_read_at_numpy_speed_with_line_numbered_errors(tmp_path):
+    """A 200 000-point command reads through the fast path; a bad value deep inside still gets
+    its line number from the line-by-line reader."""
+    values = np.round(np.sin(np.arange(200_000) * 1e-3), 9)
+    tr = Trace(values, 0.002, "kip", name="force")
+    p = write_command(tmp_path / "long.txt", tr, "long")
+    np.testing.assert_allclose(read_command(p).samples, values, rtol=0, atol=5e-10)
+    lines = p.read_text().splitlines()
+    lines[150_010] = "1.5kip"
+    bad = tmp_path / "bad.txt"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match="line 150011: not a number"):
+        read_command(bad)
 
 
 def test_a_command_file_in_the_campaign_reads_back_with_its_samples(tmp_path: Path) -> None:

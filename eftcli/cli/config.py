@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from .common import STORE, note, print_table, record_step, warn
+from .common import STORE, check_store, note, print_table, record_step, warn
 
 
 def register(app: typer.Typer) -> None:
@@ -23,6 +23,7 @@ def check(
     """Validate a system file; print each value with its unit and the derived quantities."""
     from ..config import SCHEMA, consistency, load_system, readiness
 
+    check_store(store)
     cfg = load_system(file)
     rows = []
     for dotted, value, unit, how in cfg.summary():

@@ -17,6 +17,7 @@ from .common import (
     STORE,
     CheckCompensation,
     check_outputs,
+    check_store,
     command_line,
     leakage_bounds,
     note,
@@ -430,14 +431,6 @@ def check(
         note(f"recorded in {store}:{where}")
     if not ok:
         raise typer.Exit(EXIT_LIMIT)
-
-
-def check_store(store: Path | None) -> None:
-    """Refuse, before any work, a ``--store`` campaign file in a directory that does not exist."""
-    from ..errors import InputFileError
-
-    if store is not None and not store.parent.is_dir():
-        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
 
 
 #: Units of the scalar keys of the ``eft check`` result.

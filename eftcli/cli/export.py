@@ -8,7 +8,7 @@ import typer
 
 from ..limits import OFFSET_AVERAGING_TIME, SIGNAL_RANGE
 from ..units import convert
-from .common import CONFIG, FORCE, STORE, command_line, note, print_table
+from .common import CONFIG, FORCE, STORE, check_outputs, command_line, note, print_table
 
 
 def header(
@@ -38,12 +38,10 @@ def header(
     from ..config import load_system
     from ..design.compensation import check_flow_table
     from ..export.header import export_header, sed_script
-    from ..fileio import check_output, write_text
+    from ..fileio import write_text
     from ..flowtable import read_flow_table
 
-    check_output(out, force)
-    if sed is not None:
-        check_output(sed, force)
+    check_outputs(force, out, sed, store=store)
     cfg = load_system(config)
     curve = read_flow_table(flow_table)
     check_flow_table(curve, cfg, "FLOW_TABLE")
@@ -140,6 +138,7 @@ def compensator(
     from ..export.compensator import export_compensator
     from ..flowtable import read_flow_table
 
+    check_outputs(force, store=store)
     cfg = load_system(config)
     curve = None if flow is None else read_flow_table(flow)
     if curve is not None:

@@ -208,15 +208,9 @@ def _load(params: dict[str, Any]):
 
 
 def _is_campaign(path: Path) -> bool:
-    if path.suffix.lower() not in (".h5", ".hdf5") or not path.is_file():
-        return False
-    import h5py
+    from ..store import is_campaign
 
-    try:
-        with h5py.File(path, "r") as fh:
-            return fh.attrs.get("format") == "eftcli-campaign"
-    except OSError:
-        return False
+    return path.suffix.lower() in (".h5", ".hdf5") and is_campaign(path)
 
 
 def _show_import(rec) -> None:
@@ -257,13 +251,10 @@ def import_test(
     force: bool = FORCE,
 ) -> None:
     """Import a recorded test: map channels (V -> kip, in, in/s), align to the command, remove offsets, store as test/<id>."""
-    from ..errors import InputFileError
     from ..posttest.recorded import store_test
     from .common import command_line
 
-    check_outputs(force, out)
-    if not store.resolve().parent.is_dir():
-        raise InputFileError(f"--store {store}: directory {store.parent} does not exist")
+    check_outputs(force, out, store=store)
     _, rec = _load(locals())
     _show_import(rec)
     write_result(out, rec.metadata(), force)
@@ -406,7 +397,7 @@ def evaluate(
     from ..posttest.tracking import evaluate_test
 
     plots = _plot_paths(plot, ("tracking", "response", "force_velocity"))
-    check_outputs(force, out, *plots)
+    check_outputs(force, out, *plots, store=store)
     cfg, rec = _load(locals())
     curve = read_flow_table(flow) if flow is not None else None
     ev = evaluate_test(rec, cfg, flow=curve, simulate_test=not no_simulation)
@@ -561,7 +552,7 @@ def diagnose(
         raise OptionError(f"--proposed-dir {proposed_dir}: not a directory")
     new_config = proposed_path(config, proposed_dir)
     new_flow = proposed_path(flow, proposed_dir) if flow is not None else None
-    check_outputs(force, out, plot, new_config, new_flow)
+    check_outputs(force, out, plot, new_config, new_flow, store=store)
     cfg, rec = _load(locals())
     curve = read_flow_table(flow) if flow is not None else None
     with _progress_bar(progress) as tick:
@@ -764,7 +755,7 @@ def actuator_effect(
     from ..posttest.actuator import actuator_effect as run_effect
     from ..posttest.recorded import ROLE_UNITS, read_mapped, read_test_file
 
-    check_outputs(force, out, plot)
+    check_outputs(force, out, plot, store=store)
     cfg = load_system(config)
     tf = read_test_file(test_file) if test_file is not None else None
     chmap = _mapping(tf, channel, volts, polarity, scale, None)

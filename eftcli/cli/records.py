@@ -19,6 +19,7 @@ from .common import (
     LEVEL,
     PLOT,
     CheckCompensation,
+    check_outputs,
     leakage_bounds,
     note,
     print_table,
@@ -521,11 +522,10 @@ def make_sweep(
     force: bool = FORCE,
 ) -> None:
     """Write the sinesweep command A sin(2 pi (f_max/T) t^2/2) (kip, Section 4.6)."""
-    from ..fileio import check_output
     from ..force_commands import make_sweep as build
     from ..force_commands import write_command
 
-    check_output(out, force)
+    check_outputs(force, out, plot)
     res = build(amplitude, f_max, duration, dt, taper)
     write_command(out, res.trace, res.note(), overwrite=force)
     print_table(
