@@ -89,7 +89,7 @@ def kill_writers(
         max_delay = 3.0 * (time.monotonic() - t1) + 0.2 * (t1 - t0)
     committed: list[int] = []
     next_i = 0
-    for _ in range(kills):
+    for k in range(kills):
         rfd, wfd = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the writer
@@ -100,9 +100,15 @@ def kill_writers(
                 os._exit(0)
         os.close(wfd)
         time.sleep(rng.uniform(0.0, max_delay))
+        data = b""
+        if k == kills - 1 and not committed:
+            # A run with nothing committed checks nothing: on a machine so busy that every
+            # delay fell inside a writer's first write, the last writer is killed only after
+            # it reported one version.
+            while b"\n" not in data and (chunk := os.read(rfd, 65536)):
+                data += chunk
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
-        data = b""
         while chunk := os.read(rfd, 65536):
             data += chunk
         os.close(rfd)

@@ -747,4 +747,53 @@ register(
 )
 
 
+def _format_seed(fmt: str) -> Callable[[Path], list[bytes]]:
+    """Seeds of one more record format, written in the format's documented layout by the
+    same builders the reader tests use (``tests/record_samples.py``)."""
+
+    def seeds(workdir: Path) -> list[bytes]:
+        import sys
+
+        sys.path.insert(0, str(ROOT / "tests"))
+        import record_samples as rs
+
+        x = rs.signal(60, peak=80.0)
+        text = {
+            "knet": lambda: rs.knet(np.round(rs.signal(40, peak=20000))),
+            "cosmos": lambda: "\n".join(rs.cosmos_channel(x, 0.01, 1, "360 Deg")) + "\n",
+            "dmg": lambda: "\n".join(rs.dmg_component(x / 2, 0.01, 1, "90 Deg")) + "\n",
+            "smc": lambda: rs.smc(x, 100.0),
+            "esm": lambda: rs.esm(x, 0.01),
+            "geonet": lambda: "\n".join(rs.geonet_component(x * 10, 0.01, "N90E")) + "\n",
+        }[fmt]()
+        return [text.encode()]
+
+    return seeds
+
+
+def _records_numbers(traces: Any) -> Iterable[Any]:
+    return [v for tr in traces for v in _record_numbers(tr)]
+
+
+# Every component and quantity of the file (read_records): COSMOS, DMG and GeoNet files
+# hold several, and read_record would refuse them without --component.
+for _fmt, _suffix in (
+    ("knet", ".NS"),
+    ("cosmos", ".V2"),
+    ("dmg", ".v2"),
+    ("smc", ".smc"),
+    ("esm", ".ASC"),
+    ("geonet", ".V2A"),
+):
+    register(
+        Target(
+            f"record-{_fmt}",
+            _suffix,
+            _format_seed(_fmt),
+            _reader("eftcli.records", "read_records"),
+            _records_numbers,
+        )
+    )
+
+
 __all__ = ["TARGETS", "TOKENS", "Outcome", "Target", "mutate", "mutated", "register", "run_one"]
