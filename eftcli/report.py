@@ -291,7 +291,23 @@ def _testlog_html(camp: Campaign, log: Any) -> tuple[str, list[Finding]]:
     exported = next((o for o in header.outputs if o.path.endswith(".h")), None) if header else None
     sha = exported.sha256 if exported is not None else None
     compiled = log.header_sha256.strip().lower()
-    if sha is not None and compiled:
+    not_exported = header is not None and header.status == "missing"
+    if not_exported:
+        # the header was not exported again (its upstream failed): nothing to compare with
+        exported_cell: Any = H.verdict_cell(False, f"not exported ({header.note})")
+    else:
+        exported_cell = exported.path if exported else H.BLANK
+    if not_exported and compiled:
+        match = H.verdict_cell(False, "NOT EXPORTED")
+        found.append(
+            Finding(
+                "error",
+                "export/header",
+                f"the DSP was compiled with a header of SHA-256 {compiled[:16]}... "
+                f"({log.source}), but the current header is not exported: {header.note}",
+            )
+        )
+    elif sha is not None and compiled:
         match = H.verdict_cell(compiled == sha, "same" if compiled == sha else "DIFFERENT")
         if compiled != sha:
             found.append(
@@ -306,7 +322,7 @@ def _testlog_html(camp: Campaign, log: Any) -> tuple[str, list[Finding]]:
         match = H.BLANK
     dsp = H.table(
         [
-            ("exported eft_nonlinear.h", exported.path if exported else H.BLANK, _blank(sha)),
+            ("exported eft_nonlinear.h", exported_cell, _blank(sha)),
             ("header compiled into the DSP program", "", _blank(compiled)),
             ("the two agree", "", match),
         ],

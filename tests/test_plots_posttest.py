@@ -48,7 +48,7 @@ def test_figures_follow_the_figure_convention(evaluation, tmp_path):
     # the whole-test panel is the envelope of the record: fewer points, the same peaks
     s = evaluation.series
     assert s.time.size > ENVELOPE_POINTS
-    x, y = figs[0].axes[0].lines[1].get_xdata(), figs[0].axes[0].lines[1].get_ydata()
+    y = figs[0].axes[0].lines[1].get_ydata()
     assert len(y) <= ENVELOPE_POINTS + 2 and np.max(np.abs(y)) == np.max(np.abs(s.force))
     path = save_figure(figs[0], tmp_path / "t.png")
     from PIL import Image

@@ -271,7 +271,9 @@ def test_no_go_is_visible_without_scrolling_in_headless_chromium(lab, tmp_path: 
     green = np.abs(img - np.array([0x2A, 0x7A, 0x2A]) / 255).max(axis=2) < 0.08
     assert red.sum() > 300 and green.sum() > 300  # the NO-GO card and the two GO cards
     rows = np.flatnonzero(red.any(axis=1))
-    assert rows.max() < 450  # in the upper half: no scrolling needed
+    # the NO-GO card (the first red) in the upper half; the red of the failed shakedown
+    # test's card below it still on the first screen: no scrolling needed for either
+    assert rows.min() < 450 and rows.max() < 900
 
 
 def test_numbers_are_the_commands_own(lab, nogo) -> None:
@@ -392,11 +394,16 @@ def test_test_log_header_from_the_campaign_table(lab, nogo) -> None:
         '<td class="num">2.71</td>' in log and '<td class="num">2.65</td>' in log
     )  # measured, design
     assert log.count('class="blank"') >= 20  # laboratory, serials, calibrations, initials...
-    # the exported header's SHA-256 against the one compiled (all zeros: not the same)
-    header = store.read_version(lab.store, "export/header")
-    sha = next(o.sha256 for o in header.outputs if o.path.endswith("eft_nonlinear.h"))
-    assert f">{sha}<" in log and '<td class="fail">DIFFERENT</td>' in log
+    # the header was not exported again after the failed check: nothing to compare with
+    assert store.read_version(lab.store, "export/header").status == "missing"
+    assert '<td class="fail">NOT EXPORTED</td>' in log
     assert "error (export/header): the DSP was compiled with a header" in lab.printed
+    printed = " ".join(lab.printed.split())  # the console wraps long lines
+    assert "but the current header is not exported: not run: check/big failed" in printed
+    exported = [
+        v for v in store.list_versions(lab.store) if v.step == "export/header" and v.outputs
+    ]
+    sha = next(o.sha256 for o in exported[-1].outputs if o.path.endswith("eft_nonlinear.h"))
     # the same header as exported: "same"; no [campaign] table: blanks to fill in
     camp = lab.root / "header.h5"
     assert (
@@ -407,6 +414,15 @@ def test_test_log_header_from_the_campaign_table(lab, nogo) -> None:
     rep = build_report(camp, log=read_test_log(same))
     assert '<td class="pass">same</td>' in rep.html
     assert not any("compiled with a header" in f.message for f in rep.findings)
+    # another header compiled (all zeros): DIFFERENT, an error naming the exported file
+    other = lab.root / "other.toml"
+    other.write_text(CAMPAIGN.format(sha="0" * 64))
+    rep = build_report(camp, log=read_test_log(other))
+    assert f">{sha}<" in rep.html and '<td class="fail">DIFFERENT</td>' in rep.html
+    assert any(
+        "compiled with a header" in f.message and "eft_nonlinear.h" in f.message
+        for f in rep.findings
+    )
     blank = build_report(camp).html
     head = blank[blank.index('id="testlog"') :]
     assert (
