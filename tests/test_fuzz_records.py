@@ -17,9 +17,9 @@ import pytest
 import record_samples as rs
 
 from eftcli.constants import G
-from eftcli.errors import EftError
+from eftcli.errors import QUOTE_LIMIT, EftError
 from eftcli.records import read_record, read_records
-from eftcli.records._parse import DT_RANGE, MAX_ACCELERATION_G, MAX_POINTS, QUOTE_LIMIT
+from eftcli.records._parse import DT_RANGE, MAX_ACCELERATION_G, MAX_POINTS
 
 CASES_PER_FORMAT = 150
 EXTREMES = [

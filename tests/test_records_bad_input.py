@@ -7,9 +7,9 @@ import record_samples as rs
 from typer.testing import CliRunner
 
 from eftcli.cli.main import app
-from eftcli.errors import FormatError, OptionError
+from eftcli.errors import QUOTE_LIMIT, FormatError, OptionError
 from eftcli.records import read_record
-from eftcli.records._parse import MAX_FILE_BYTES, QUOTE_LIMIT
+from eftcli.records._parse import MAX_FILE_BYTES
 
 HEADER = (
     "PEER\nEVENT, STATION, 180\nACCELERATION TIME HISTORY IN UNITS OF G\nNPTS=  {n}, DT= {dt} SEC\n"

@@ -11,7 +11,7 @@ damaged.  Every reader goes through these helpers, so that the same rules hold f
   a 200 MB file of digits must not exhaust the memory).
 * **Numbers**: every number parsed is finite and within its physical range (the time
   step within :data:`DT_RANGE`, accelerations within :data:`MAX_ACCELERATION_G`...); a
-  message names the file, the line and the range, and quotes at most :data:`QUOTE_LIMIT`
+  message names the file, the line and the range, and quotes at most :data:`eftcli.errors.QUOTE_LIMIT`
   characters of the offending line.
 * **Errors**: only :class:`~eftcli.errors.EftError` subclasses leave a reader.
 """
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FormatError, InputFileError, OptionError
+from ..errors import FormatError, InputFileError, OptionError, quoted
 from ..fileio import check_input
 
 #: Largest record file read, bytes.  A record of 5 million samples written with 20
@@ -44,20 +44,11 @@ MAX_ACCELERATION_G = 10.0
 MAX_VELOCITY = 400.0
 #: Largest |ground displacement| accepted, in (about 25 m; processed records stay below 10 m).
 MAX_DISPLACEMENT = 1000.0
-#: Characters of an offending line quoted in a message.
-QUOTE_LIMIT = 80
 
 # One Fortran-style real; in fixed-width files negative values may touch ("-.64E-02-.60E-02").
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?")
 _INT = re.compile(r"[-+]?\d{1,12}")
 _WS = re.compile(r"\s+")
-
-
-def quote(text: str, limit: int = QUOTE_LIMIT) -> str:
-    """``repr`` of at most ``limit`` characters of ``text`` (longer input is cut, its length stated)."""
-    if len(text) <= limit:
-        return repr(text)
-    return f"{text[:limit]!r}... ({len(text)} characters)"
 
 
 def read_lines(path: str | Path) -> list[str]:
@@ -122,10 +113,10 @@ def to_float(text: str, path: Path, line: int | None, what: str) -> float:
     t = text.strip()
     m = NUMBER.fullmatch(t)
     if m is None:
-        raise FormatError(f"{where(path, line)}: {what} is not a number: {quote(t)}")
+        raise FormatError(f"{where(path, line)}: {what} is not a number: {quoted(t)}")
     v = float(t.replace("D", "E").replace("d", "e"))
     if not math.isfinite(v):
-        raise FormatError(f"{where(path, line)}: {what} is not finite: {quote(t)}")
+        raise FormatError(f"{where(path, line)}: {what} is not finite: {quoted(t)}")
     return v
 
 
@@ -133,7 +124,7 @@ def to_int(text: str, path: Path, line: int | None, what: str) -> int:
     """Parse one integer of at most 12 digits (a longer one is no header value of a record)."""
     t = text.strip()
     if _INT.fullmatch(t) is None:
-        raise FormatError(f"{where(path, line)}: {what} is not an integer: {quote(t)}")
+        raise FormatError(f"{where(path, line)}: {what} is not an integer: {quoted(t)}")
     return int(t)
 
 
@@ -225,7 +216,7 @@ def parse_free(lines: Sequence[str], first: int, path: Path) -> tuple[np.ndarray
     if bad.any():
         k = int(np.argmax(bad))
         n = line_of(k, ends, first)
-        raise FormatError(f"{where(path, n)}: value is not finite: {quote(tokens[k])}")
+        raise FormatError(f"{where(path, n)}: value is not finite: {quoted(tokens[k])}")
     return values, ends
 
 
@@ -269,9 +260,11 @@ def _raise_bad_token(line: str, n: int, path: Path) -> None:
         m = NUMBER.match(line, pos)
         if m is None:
             bad = line[pos:].split()[0] if line[pos:].split() else line[pos:]
-            raise FormatError(f"{path}: line {n}, column {pos + 1}: not a number: {quote(bad)}")
+            raise FormatError(f"{path}: line {n}, column {pos + 1}: not a number: {quoted(bad)}")
         pos = m.end()
-    raise FormatError(f"{path}: line {n}: not a list of numbers: {quote(line)}")  # pragma: no cover
+    raise FormatError(
+        f"{path}: line {n}: not a list of numbers: {quoted(line)}"
+    )  # pragma: no cover
 
 
 def parse_fixed(
@@ -306,7 +299,7 @@ def parse_fixed(
             if NUMBER.fullmatch(t) is None:
                 raise FormatError(
                     f"{path}: line {first + i}, column {j * width + 1}: expected a number "
-                    f"in columns {j * width + 1}-{(j + 1) * width}, got {quote(field)}"
+                    f"in columns {j * width + 1}-{(j + 1) * width}, got {quoted(field)}"
                 )
             out[k] = float(t.replace("D", "E").replace("d", "e"))
             k += 1
@@ -327,11 +320,11 @@ def fortran_layout(text: str, path: Path, line: int) -> tuple[int, int]:
     m = re.search(r"\(?\s*(\d+)\s*\(?\s*[FEIGD]\s*(\d+)", text, re.IGNORECASE)
     if m is None:
         raise FormatError(
-            f"{path}: line {line}: no Fortran format such as (8F10.5) in {quote(text)}"
+            f"{path}: line {line}: no Fortran format such as (8F10.5) in {quoted(text)}"
         )
     per_line, width = int(m.group(1)), int(m.group(2))
     if not (1 <= per_line <= 100 and 1 <= width <= 40):
-        raise FormatError(f"{path}: line {line}: implausible Fortran format {quote(m.group(0))}")
+        raise FormatError(f"{path}: line {line}: implausible Fortran format {quoted(m.group(0))}")
     return per_line, width
 
 
@@ -342,7 +335,6 @@ __all__ = [
     "MAX_FILE_BYTES",
     "MAX_POINTS",
     "MAX_VELOCITY",
-    "QUOTE_LIMIT",
     "check_dt",
     "check_npts",
     "check_stated_dt",
@@ -352,7 +344,6 @@ __all__ = [
     "line_of",
     "parse_fixed",
     "parse_free",
-    "quote",
     "read_lines",
     "to_float",
     "to_int",

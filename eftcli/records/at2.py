@@ -20,7 +20,7 @@ import re
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError, OptionError, quoted
 from ..units import acceleration_factor
 from . import _parse
 from ._trace import locator, record_trace
@@ -94,7 +94,7 @@ def _read_at2(
         if units is None:
             if spelled:
                 raise FormatError(
-                    f"{path}: unrecognised units in header: {_parse.quote(spelled)}; pass --units"
+                    f"{path}: unrecognised units in header: {quoted(spelled)}; pass --units"
                 )
             raise FormatError(f"{path}: header does not state the units; pass --units")
         if quantity != ACCELERATION:

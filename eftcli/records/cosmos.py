@@ -31,7 +31,7 @@ import re
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError
+from ..errors import FormatError, quoted
 from . import _parse
 from ._trace import fixed_locator, read_blocks, record_trace
 from ._units import quantity_word, unit_of
@@ -85,9 +85,7 @@ def _expect(
         raise FormatError(f"{path}: file ends before the {what} line (line {i + 1})")
     m = pattern.match(lines[i])
     if m is None:
-        raise FormatError(
-            f"{path}: line {i + 1}: expected the {what} line, got {_parse.quote(lines[i])}"
-        )
+        raise FormatError(f"{path}: line {i + 1}: expected the {what} line, got {quoted(lines[i])}")
     return m
 
 
@@ -96,7 +94,7 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
     if m is None:
         raise FormatError(
             f"{path}: line {i + 1}: expected a COSMOS channel header '(Format v01.20 with 13 text lines)', "
-            f"got {_parse.quote(lines[i])}"
+            f"got {quoted(lines[i])}"
         )
     ntext = int(_parse.in_range(int(m.group("n")), 1, 100, path, i + 1, "number of text lines"))
     text = lines[i : i + ntext]
@@ -169,9 +167,7 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
         per, width = _parse.fortran_layout(d.group("fmt"), path, i + 1)
         u = unit_of(d.group("unit"))
         if u is None:
-            raise FormatError(
-                f"{path}: line {i + 1}: unknown units {_parse.quote(d.group('unit'))}"
-            )
+            raise FormatError(f"{path}: line {i + 1}: unknown units {quoted(d.group('unit'))}")
         quantity, unit, factor = u
         named = quantity_word(d.group("what"))
         if named is not None and named != quantity:

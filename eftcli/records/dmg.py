@@ -27,7 +27,7 @@ import re
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError
+from ..errors import FormatError, quoted
 from . import _parse
 from ._trace import fixed_locator, locator, record_trace
 from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, unit_of
@@ -124,7 +124,7 @@ def _section(
     u = unit_of(um.group("u")) if um else None
     if u is None:
         raise FormatError(
-            f"{path}: line {n}: the section line states no known units: {_parse.quote(lines[i])}"
+            f"{path}: line {n}: the section line states no known units: {quoted(lines[i])}"
         )
     if u[0] != quantity:
         raise FormatError(f"{path}: line {n}: {m.group('what')} data in {u[1]}, a {u[0]} unit")

@@ -18,7 +18,7 @@ import re
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError, OptionError, quoted
 from . import _parse
 from ._trace import locator, record_trace
 from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, unit_of
@@ -77,7 +77,7 @@ def _read_esm(
     u_text, u_line = get("UNITS")
     u = unit_of(u_text)
     if u is None:
-        raise FormatError(f"{path}: line {u_line}: unknown UNITS {_parse.quote(u_text)}")
+        raise FormatError(f"{path}: line {u_line}: unknown UNITS {quoted(u_text)}")
     quantity, unit, factor = u
     stated = head.get("DATA_TYPE", ("", 0))[0].upper()
     for q in (ACCELERATION, VELOCITY, DISPLACEMENT):

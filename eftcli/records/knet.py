@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError, OptionError, quoted
 from . import _parse
 from ._trace import locator, record_trace
 from ._units import ACCELERATION, unit_of
@@ -96,7 +96,7 @@ def _read_knet(
     if m is None:
         raise FormatError(
             f"{path}: line {scale_line}: scale factor must read like 3920(gal)/6182761, "
-            f"got {_parse.quote(scale_text)}"
+            f"got {quoted(scale_text)}"
         )
     num = _parse.to_float(m.group("num"), path, scale_line, "scale factor numerator")
     den = _parse.to_float(m.group("den"), path, scale_line, "scale factor denominator")
@@ -105,7 +105,7 @@ def _read_knet(
     u = unit_of(m.group("unit"))
     if u is None or u[0] != ACCELERATION:
         raise FormatError(
-            f"{path}: line {scale_line}: scale factor units {_parse.quote(m.group('unit'))} "
+            f"{path}: line {scale_line}: scale factor units {quoted(m.group('unit'))} "
             "are not an acceleration"
         )
     _quantity, unit, factor = u

@@ -21,7 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..data import Trace
-from ..errors import FormatError
+from ..errors import FormatError, quoted
 from . import _parse
 from ._trace import fixed_locator, record_trace
 from ._units import ACCELERATION, DISPLACEMENT, VELOCITY, unit_of
@@ -65,7 +65,7 @@ def _read_smc(
     code = first.split()[0] if first.split() else ""
     if code not in _TYPES:
         raise FormatError(
-            f"{path}: line 1: SMC data type {_parse.quote(first)} is not an accelerogram, "
+            f"{path}: line 1: SMC data type {quoted(first)} is not an accelerogram, "
             "velocity or displacement (1-4)"
         )
     quantity = _TYPES[code]

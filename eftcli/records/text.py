@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data import Trace
-from ..errors import FormatError, OptionError
+from ..errors import FormatError, OptionError, quoted
 from ..units import acceleration_factor
 from . import _parse
 from ._trace import record_trace
@@ -72,7 +72,7 @@ def _read_text(
             if not rows:  # a header row before the data
                 continue
             bad = next(t for t in tokens if not _parse.NUMBER.fullmatch(t))
-            raise FormatError(f"{path}: line {n}: not a number: {_parse.quote(bad)}")
+            raise FormatError(f"{path}: line {n}: not a number: {quoted(bad)}")
         vals = [_parse.to_float(t, path, n, "value") for t in tokens]
         if ncol is None:
             ncol = len(vals)
