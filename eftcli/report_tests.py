@@ -331,20 +331,11 @@ def _diagnosis_body(dg: Any, step: str, camp: Campaign) -> str:
             ],
             ("the simulator fitted to the test", "value", "unit"),
         )
+    from .posttest.diagnose import RatioSummary
+
     ratios = H.table(
-        [
-            (
-                r.label,
-                r.ratio_fn,
-                r.ratio_low,
-                r.peak_ratio,
-                r.peak_frequency,
-                r.valley_ratio,
-                r.valley_frequency,
-            )
-            for r in dg.ratios
-        ],
-        ("force / command ratio", "near f_n", "0.2-0.6 Hz", "peak", "at (Hz)", "valley", "at (Hz)"),
+        [r.row() for r in dg.ratios],
+        ("force / command ratio", *RatioSummary.ROW_HEADINGS),
     )
     hf = dg.high_frequency
     line = ""

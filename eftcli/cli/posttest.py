@@ -620,6 +620,8 @@ class _progress_bar:
 
 
 def _show_diagnosis(dg) -> None:
+    from ..posttest.diagnose import RatioSummary
+
     f = dg.fitted
     print_table(
         f"Fit of the simulator to {dg.test_id}",
@@ -658,19 +660,8 @@ def _show_diagnosis(dg) -> None:
         )
     print_table(
         "Force/command ratio",
-        [
-            (
-                r.label,
-                r.ratio_fn,
-                r.ratio_low,
-                r.peak_ratio,
-                r.peak_frequency,
-                r.valley_ratio,
-                r.valley_frequency,
-            )
-            for r in dg.ratios
-        ],
-        ("history", "near f_n", "0.2-0.6 Hz", "peak", "at (Hz)", "valley", "at (Hz)"),
+        [r.row() for r in dg.ratios],
+        ("history", *RatioSummary.ROW_HEADINGS),
     )
     if not dg.findings:
         note("findings: none")

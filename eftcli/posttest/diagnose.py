@@ -200,6 +200,21 @@ class RatioSummary(Result):
         "kip", "", "RMS of force - command in the servovalve-mode band", default=None
     )
 
+    #: Headings of the values of :meth:`row`, after the label's.
+    ROW_HEADINGS = ("near f_n", "0.2-0.6 Hz", "peak", "at (Hz)", "valley", "at (Hz)")
+
+    def row(self) -> tuple[str, float, float, float, float, float, float]:
+        """The label and the values of a table row (headings :attr:`ROW_HEADINGS`)."""
+        return (
+            self.label,
+            self.ratio_fn,
+            self.ratio_low,
+            self.peak_ratio,
+            self.peak_frequency,
+            self.valley_ratio,
+            self.valley_frequency,
+        )
+
 
 @dataclass(frozen=True)
 class DiagnosisSeries:
