@@ -101,3 +101,29 @@ def test_binary_file(tmp_path):
 def test_header_units_disagree_with_units_option(tmp_path):
     with pytest.raises(OptionError, match=r"--units cm/s2 disagrees with the header's units \(g\)"):
         read_record(_at2(tmp_path), units="cm/s2")
+
+
+@pytest.mark.parametrize(
+    "old, new",
+    [
+        ("with 13 text lines", "with " + "1" * 4400 + " text lines"),  # int() refuses it
+        ("follow on  10 lines", "follow on " + "9" * 4400 + " lines"),
+        ("Format= (10I8)", "Format= (" + "1" * 4400 + "I8)"),
+    ],
+)
+def test_cosmos_header_counts_of_thousands_of_digits(tmp_path, old, new):
+    """Found by make fuzz: a header count of 4,400 digits raised ValueError, not FormatError."""
+    text = "\n".join(rs.cosmos_channel(rs.signal(60, peak=80.0), 0.01, 1, "360 Deg")) + "\n"
+    assert old in text
+    p = tmp_path / "r.V2"
+    p.write_text(text.replace(old, new, 1))
+    with pytest.raises(FormatError, match=r"r\.V2: line \d+: .*(integer|implausible)"):
+        read_record(p)
+
+
+def test_dmg_data_format_of_thousands_of_digits(tmp_path):
+    text = "\n".join(rs.dmg_component(rs.signal(60, peak=40.0), 0.01, 1, "90 Deg")) + "\n"
+    p = tmp_path / "r.v2"
+    p.write_text(text.replace("(8f10.6)", "(" + "8" * 4400 + "f10.6)", 1))
+    with pytest.raises(FormatError, match=r"r\.v2: line 8: implausible Fortran format"):
+        read_record(p)

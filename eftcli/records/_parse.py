@@ -322,6 +322,9 @@ def fortran_layout(text: str, path: Path, line: int) -> tuple[int, int]:
         raise FormatError(
             f"{path}: line {line}: no Fortran format such as (8F10.5) in {quoted(text)}"
         )
+    # (digits counted first: int() of a 4,300-digit run raises, and no format has one)
+    if max(len(m.group(1)), len(m.group(2))) > 3:
+        raise FormatError(f"{path}: line {line}: implausible Fortran format {quoted(m.group(0))}")
     per_line, width = int(m.group(1)), int(m.group(2))
     if not (1 <= per_line <= 100 and 1 <= width <= 40):
         raise FormatError(f"{path}: line {line}: implausible Fortran format {quoted(m.group(0))}")

@@ -96,7 +96,16 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
             f"{path}: line {i + 1}: expected a COSMOS channel header '(Format v01.20 with 13 text lines)', "
             f"got {quoted(lines[i])}"
         )
-    ntext = int(_parse.in_range(int(m.group("n")), 1, 100, path, i + 1, "number of text lines"))
+    ntext = int(
+        _parse.in_range(
+            _parse.to_int(m.group("n"), path, i + 1, "number of text lines"),
+            1,
+            100,
+            path,
+            i + 1,
+            "number of text lines",
+        )
+    )
     text = lines[i : i + ntext]
     if len(text) < ntext:
         raise FormatError(f"{path}: line {i + 1}: the file ends inside the {ntext} text lines")
@@ -113,7 +122,7 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
         count = _parse.to_int(b.group("n"), path, i + 1, f"number of {what}-header values")
         _parse.in_range(count, 1, 1000, path, i + 1, f"number of {what}-header values")
         per, width = _parse.fortran_layout(b.group("fmt"), path, i + 1)
-        nlines = int(b.group("lines"))
+        nlines = _parse.to_int(b.group("lines"), path, i + 1, f"number of {what}-header lines")
         if nlines != -(-count // per):
             raise FormatError(
                 f"{path}: line {i + 1}: {count} values in format {b.group('fmt').strip()} "
@@ -124,7 +133,16 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
         )
         i += 1 + nlines
     c = _expect(path, lines, i, _COMMENTS, "comment-count")
-    ncom = int(_parse.in_range(int(c.group("n")), 0, 10000, path, i + 1, "number of comment lines"))
+    ncom = int(
+        _parse.in_range(
+            _parse.to_int(c.group("n"), path, i + 1, "number of comment lines"),
+            0,
+            10000,
+            path,
+            i + 1,
+            "number of comment lines",
+        )
+    )
     i += 1 + ncom
     real = blocks["Real"]
 
