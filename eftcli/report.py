@@ -582,6 +582,8 @@ def build_report(
     for sec in SECTIONS:
         steps = [s for s in sorted(versions) if sec.matches(s)] if sec.many else [sec.pattern]
         if sec.many and not steps:
+            if sec.optional:
+                continue
             steps = [sec.pattern]
         if sec.group and sec.group != group:
             group = sec.group

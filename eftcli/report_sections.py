@@ -90,6 +90,9 @@ class Section:
     tables : bool
         Show the version's recorded tables (their first rows) below the figures; ``False``
         where the tables are the figures' data (the ratio curves of a test).
+    optional : bool
+        A step kind a campaign need not have (the recorded tests, before the first test or
+        for a pipeline without ``[tests]``): no "not run" section when none is recorded.
     """
 
     pattern: str
@@ -101,6 +104,7 @@ class Section:
     group: str = ""
     verdict: Callable[[Any], bool] | None = None
     tables: bool = True
+    optional: bool = False
 
     def matches(self, step: str) -> bool:
         """Whether the section shows ``step``."""

@@ -398,7 +398,7 @@ def _diagnosis_fig(dg: Any, step: str, camp: Campaign) -> Any:
 
 
 # -- the sections ---------------------------------------------------------------------------
-register_section(Section("test/*", "Recorded test", group="Tests"))
+register_section(Section("test/*", "Recorded test", group="Tests", optional=True))
 register_section(
     Section(
         "evaluate/*",
@@ -425,6 +425,7 @@ register_section(
         assess=_evaluation_assess,
         verdict=lambda ev: ev.verdict == "pass",
         group="Tests",
+        optional=True,
         tables=False,
     )
 )
@@ -441,6 +442,7 @@ register_section(
         ),
         assess=_diagnosis_assess,
         group="Tests",
+        optional=True,
         tables=False,
     )
 )

@@ -600,3 +600,18 @@ def test_self_contained_and_refuses_to_overwrite(lab, nogo) -> None:
         "report", str(lab.store), "--log", str(bad), "--out", str(lab.build / "y.html")
     )
     assert code == 2 and "operater" in text and not (lab.build / "y.html").exists()
+
+
+def test_a_campaign_without_recorded_tests_has_no_tests_sections(lab) -> None:
+    """Before the first test (or for a pipeline without [tests]) the Tests sections are not
+    listed as "not run"; a missing go/no-go still is."""
+    camp = lab.root / "no-tests.h5"
+    assert (
+        eft("store", "add", str(camp), "export/header", str(lab.root / "eft_nonlinear.h"))[0] == 0
+    )
+    rep = build_report(camp)
+    steps = [s.step for s in rep.sections]
+    assert not [s for s in steps if s.split("/")[0] in ("test", "evaluate", "diagnose")]
+    assert "check/*" in steps and "export/header" in steps
+    assert ">Tests</h2>" not in rep.html
+    assert not any("test/*" in f.message for f in rep.findings)
