@@ -12,9 +12,10 @@ serial / parallel, and the target (a 30-s record's robust check within 15 s on 2
 
 Then the start-up ``eft check`` pays in a fresh process, interleaved over the rounds: the whole
 ``eft check`` of the same command against the check in this process (the nominal above), and
-what the start-up is made of, each a fresh process: the interpreter with numpy, numba's import
-and first kernel load (``eftcli.simulate.warmup.warm_up_simulator``), and scipy.optimize (the
-root finder of the stability analysis).
+what the start-up is made of, each a fresh process: the interpreter with numpy, and numba's
+import and first kernel load (``eftcli.simulate.warmup.warm_up_simulator``).  (The stability
+analysis's root finder is eftcli's own, :mod:`eftcli.design.roots`: scipy.optimize, whose
+import cost about 0.35 s, is no longer part of it.)
 
 Run: ``.venv/bin/python benchmarks/bench_check.py [--rounds N]`` (default 5).
 """
@@ -94,7 +95,6 @@ def startup(cmd, record: Path, rounds: int, in_process: list[float]) -> None:
             "numba import + first kernel load": T.process(
                 [py, "-c", "from eftcli.simulate.warmup import warm_up_simulator as w; w()"]
             ),
-            "scipy.optimize import": T.process([py, "-c", "import numpy, scipy.optimize"]),
         }
         times = T.interleaved(cases, rounds)
     for name, ts in times.items():

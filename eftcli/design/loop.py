@@ -231,7 +231,7 @@ def loop_limit(
     plant: LinearModel, p_gain: float, compensator: Compensator | None = None
 ) -> LoopLimit:
     """High-frequency limit and structural mode of one loop (see :class:`LoopLimit`), from the roots."""
-    from scipy.optimize import brentq
+    from .roots import brent_root
 
     lo = 1e-3
     if compensator is not None:
@@ -249,9 +249,7 @@ def loop_limit(
     prev = lo
     for g in grid:
         if fast_real(g) >= 0:
-            limit = (
-                lo if g == grid[0] else float(brentq(fast_real, prev, g, xtol=1e-12, rtol=1e-10))
-            )
+            limit = lo if g == grid[0] else brent_root(fast_real, prev, g, xtol=1e-12, rtol=1e-10)
             r = _roots(plant, limit * (1 + 1e-9), compensator)
             fast = r[np.abs(r) > FAST_ROOT * w_n]
             crossing = float(abs(fast[int(np.argmax(fast.real))]) / (2 * math.pi))

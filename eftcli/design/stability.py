@@ -348,9 +348,9 @@ def max_p_gain_roots(model: LinearModel, upper: float = 1e4) -> float:
         )
     if br[0] == 0.0:
         raise ConvergenceError("the system is unstable even at a vanishing P gain")
-    from scipy.optimize import brentq
+    from .roots import brent_root
 
-    return float(brentq(lambda g: _max_real(model, g), br[0], br[1], xtol=1e-14, rtol=1e-13))
+    return brent_root(lambda g: _max_real(model, g), br[0], br[1], xtol=1e-14, rtol=1e-13)
 
 
 def _checked_max_gain(model: LinearModel) -> float:
