@@ -370,6 +370,9 @@ def test_registry_lists_every_make_target() -> None:
     assert code == 0
     for target in targets():
         assert re.search(rf"^│ {re.escape(target)} ", out, re.M), target
+    # a per-entry step names the table its entries come from
+    assert re.search(r"^│ check +│ check/<command>: eft check ", out, re.M)
+    assert re.search(r"^│ evaluate +│ evaluate/<test>: eft evaluate ", out, re.M)
 
 
 @pytest.mark.parametrize(

@@ -230,14 +230,16 @@ def _list_registry() -> None:
     for target, steps in targets().items():
         runs: dict[str, list[str]] = {}
         for s in steps:
-            runs.setdefault(s.name.replace("{item}", "<command>"), []).append(
+            item = f"<{(s.each or 'item').removesuffix('s')}>"  # [commands] -> <command>
+            runs.setdefault(s.name.replace("{item}", item), []).append(
                 "eft " + " ".join(s.command)
             )
         what = "; ".join(f"{name}: {' or '.join(cmds)}" for name, cmds in runs.items())
         titles = list(dict.fromkeys(s.title for s in steps))
         rows.append((target, what, titles[0] if len(titles) == 1 else titles[0].split(":")[0]))
     print_table(
-        "Steps: eft run <pipeline> <step> (make <step>); <command>: each entry of [commands]",
+        "Steps: eft run <pipeline> <step> (make <step>); <command>: each entry of [commands], "
+        "<test>: each entry of [tests]",
         rows,
         ("step", "campaign step: command", "Appendix 3"),
     )
