@@ -35,6 +35,7 @@ from .report_findings import (
     COMPARE_TOLERANCE,
     LEVELS,
     Campaign,
+    Card,
     Finding,
     findings,
     read_campaign,
@@ -56,7 +57,7 @@ WORDS = {"pass": "GO", "marginal": "MARGINAL", "fail": "NO-GO"}
 
 
 @dataclass(frozen=True)
-class CommandVerdict:
+class CommandVerdict(Card):
     """The go/no-go of one command as the first screen shows it.
 
     ``word`` is GO, MARGINAL or NO-GO (the verdict of ``eft check``), NOT CHECKED (no check
@@ -65,13 +66,6 @@ class CommandVerdict:
     """
 
     command: str
-    word: str
-    reasons: tuple[str, ...]
-    step: str
-
-    @property
-    def css(self) -> str:
-        return self.word.lower().replace(" ", "-")
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -140,10 +134,12 @@ def command_verdicts(camp: Campaign) -> list[CommandVerdict]:
         step = f"check/{name}"
         v, r = camp.versions.get(step), camp.result(step)
         if v is None or v.status == "missing":
-            out.append(CommandVerdict(name, "NOT CHECKED", ("eft check has not run",), step))
+            out.append(
+                CommandVerdict("NOT CHECKED", ("eft check has not run",), step, command=name)
+            )
         elif r is None:
             why = camp.unreadable.get(step, "the check recorded no verdict")
-            out.append(CommandVerdict(name, "NOT CHECKED", (why,), step))
+            out.append(CommandVerdict("NOT CHECKED", (why,), step, command=name))
         else:
             word = WORDS.get(r.verdict, "NO-GO")
             reasons = r.reasons
@@ -152,7 +148,9 @@ def command_verdicts(camp: Campaign) -> list[CommandVerdict]:
                 changed = ", ".join(s.path for s in stale)
                 reasons = (f"inputs changed since the check ran ({changed}): run it again",)
                 word = "RE-CHECK" if word == "GO" else word
-            out.append(CommandVerdict(name, word, tuple(reasons) or ("every limit passes",), step))
+            out.append(
+                CommandVerdict(word, tuple(reasons) or ("every limit passes",), step, command=name)
+            )
     return out
 
 

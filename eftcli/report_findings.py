@@ -50,6 +50,21 @@ class Finding:
         return {"level": self.level, "step": self.step, "message": self.message}
 
 
+@dataclass(frozen=True)
+class Card:
+    """One card of the report's first screen: its word (GO, NO-GO, PASS, FAIL...), the
+    reasons shown under it, and the step whose section it links to."""
+
+    word: str
+    reasons: tuple[str, ...]
+    step: str
+
+    @property
+    def css(self) -> str:
+        """The card's CSS class: its word in lower case (``NO-GO`` -> ``no-go``)."""
+        return self.word.lower().replace(" ", "-")
+
+
 @dataclass
 class Campaign:
     """A campaign file's current versions with each step's result read back by type.
@@ -392,6 +407,7 @@ __all__ = [
     "LEVELS",
     "RULES",
     "Campaign",
+    "Card",
     "Comparison",
     "Finding",
     "comparisons",

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import report_html as H
-from .report_findings import Campaign, Finding
+from .report_findings import Campaign, Card, Finding
 from .report_sections import FigureSpec, Section, register_section, result_html
 
 #: The words of the first screen, by ``eft evaluate`` verdict.
@@ -34,19 +34,12 @@ TEST_WORDS = {"pass": "PASS", "fail": "FAIL"}
 
 
 @dataclass(frozen=True)
-class TestVerdict:
+class TestVerdict(Card):
     """The verdict of one evaluated test as the first screen shows it."""
 
     __test__ = False  # not a pytest test class despite its name
 
     test: str
-    word: str
-    reasons: tuple[str, ...]
-    step: str
-
-    @property
-    def css(self) -> str:
-        return self.word.lower().replace(" ", "-")
 
     def to_dict(self) -> dict[str, Any]:
         return {"test": self.test, "word": self.word, "reasons": list(self.reasons)}
@@ -93,14 +86,14 @@ def test_verdicts(camp: Campaign) -> list[TestVerdict]:
         v, ev = camp.versions[step], camp.result(step)
         if v.status == "missing" or ev is None:
             why = v.note or camp.unreadable.get(step, "no evaluation recorded")
-            out.append(TestVerdict(name, "NOT EVALUATED", (why,), step))
+            out.append(TestVerdict("NOT EVALUATED", (why,), step, test=name))
             continue
         word = TEST_WORDS.get(ev.verdict, "FAIL")
         reasons = failed_checks(ev)[:2] or ["every limit of [evaluation] passes"]
         dg = camp.result(f"diagnose/{name}")
         if dg is not None:
             reasons.append(_diagnosis_summary(dg))
-        out.append(TestVerdict(name, word, tuple(reasons), step))
+        out.append(TestVerdict(word, tuple(reasons), step, test=name))
     return out
 
 

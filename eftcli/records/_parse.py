@@ -128,6 +128,11 @@ def to_int(text: str, path: Path, line: int | None, what: str) -> int:
     return int(t)
 
 
+def int_in_range(text: str, lo: int, hi: int, path: Path, line: int | None, what: str) -> int:
+    """:func:`to_int` of ``text``, within ``lo`` to ``hi`` (:func:`in_range`)."""
+    return int(in_range(to_int(text, path, line, what), lo, hi, path, line, what))
+
+
 def in_range(
     value: float,
     lo: float,
@@ -344,6 +349,7 @@ __all__ = [
     "fortran_layout",
     "head_text",
     "in_range",
+    "int_in_range",
     "line_of",
     "parse_fixed",
     "parse_free",

@@ -96,16 +96,7 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
             f"{path}: line {i + 1}: expected a COSMOS channel header '(Format v01.20 with 13 text lines)', "
             f"got {quoted(lines[i])}"
         )
-    ntext = int(
-        _parse.in_range(
-            _parse.to_int(m.group("n"), path, i + 1, "number of text lines"),
-            1,
-            100,
-            path,
-            i + 1,
-            "number of text lines",
-        )
-    )
+    ntext = _parse.int_in_range(m.group("n"), 1, 100, path, i + 1, "number of text lines")
     text = lines[i : i + ntext]
     if len(text) < ntext:
         raise FormatError(f"{path}: line {i + 1}: the file ends inside the {ntext} text lines")
@@ -119,8 +110,9 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
     blocks: dict[str, list[float]] = {}
     for what in ("Integer", "Real"):
         b = _expect(path, lines, i, _BLOCK, f"{what}-header")
-        count = _parse.to_int(b.group("n"), path, i + 1, f"number of {what}-header values")
-        _parse.in_range(count, 1, 1000, path, i + 1, f"number of {what}-header values")
+        count = _parse.int_in_range(
+            b.group("n"), 1, 1000, path, i + 1, f"number of {what}-header values"
+        )
         per, width = _parse.fortran_layout(b.group("fmt"), path, i + 1)
         nlines = _parse.to_int(b.group("lines"), path, i + 1, f"number of {what}-header lines")
         if nlines != -(-count // per):
@@ -133,16 +125,7 @@ def _channel(path: Path, lines: list[str], i: int, dt: float | None) -> tuple[li
         )
         i += 1 + nlines
     c = _expect(path, lines, i, _COMMENTS, "comment-count")
-    ncom = int(
-        _parse.in_range(
-            _parse.to_int(c.group("n"), path, i + 1, "number of comment lines"),
-            0,
-            10000,
-            path,
-            i + 1,
-            "number of comment lines",
-        )
-    )
+    ncom = _parse.int_in_range(c.group("n"), 0, 10000, path, i + 1, "number of comment lines")
     i += 1 + ncom
     real = blocks["Real"]
 
