@@ -748,25 +748,18 @@ register(
 
 
 def _format_seed(fmt: str) -> Callable[[Path], list[bytes]]:
-    """Seeds of one more record format, written in the format's documented layout by the
-    same builders the reader tests use (``tests/record_samples.py``)."""
+    """Seeds of one more record format: the file the reader tests fuzz too, written in the
+    format's documented layout (``tests/record_samples.py``, :func:`format_samples`)."""
 
     def seeds(workdir: Path) -> list[bytes]:
         import sys
 
-        sys.path.insert(0, str(ROOT / "tests"))
-        import record_samples as rs
+        tests = str(ROOT / "tests")
+        if tests not in sys.path:
+            sys.path.insert(0, tests)
+        import record_samples
 
-        x = rs.signal(60, peak=80.0)
-        text = {
-            "knet": lambda: rs.knet(np.round(rs.signal(40, peak=20000))),
-            "cosmos": lambda: "\n".join(rs.cosmos_channel(x, 0.01, 1, "360 Deg")) + "\n",
-            "dmg": lambda: "\n".join(rs.dmg_component(x / 2, 0.01, 1, "90 Deg")) + "\n",
-            "smc": lambda: rs.smc(x, 100.0),
-            "esm": lambda: rs.esm(x, 0.01),
-            "geonet": lambda: "\n".join(rs.geonet_component(x * 10, 0.01, "N90E")) + "\n",
-        }[fmt]()
-        return [text.encode()]
+        return [record_samples.format_samples()[fmt][1]]
 
     return seeds
 

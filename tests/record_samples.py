@@ -225,3 +225,30 @@ def at2_body(values=AT2_VALUES, per_line: int = 5) -> str:
         "".join(f"{v:15.7E}" for v in values[i : i + per_line])
         for i in range(0, len(values), per_line)
     )
+
+
+def format_samples() -> dict[str, tuple[str, bytes]]:
+    """One small file of each format: ``{format: (file name, bytes)}`` (the fuzz seeds)."""
+    x = signal(60, peak=80.0)
+    return {
+        "at2": (
+            "r.at2",
+            (
+                "PEER\nEV, ST, 180\nACCELERATION IN UNITS OF G\nNPTS=  7, DT= .0100 SEC\n"
+                + at2_body()
+                + "\n"
+            ).encode(),
+        ),
+        "knet": ("r.NS", knet(np.round(signal(40, peak=20000))).encode()),
+        "cosmos": ("r.V2", ("\n".join(cosmos_channel(x, 0.01, 1, "360 Deg")) + "\n").encode()),
+        "dmg": ("r.v2", ("\n".join(dmg_component(x / 2, 0.01, 1, "90 Deg")) + "\n").encode()),
+        "smc": ("r.smc", smc(x, 100.0).encode()),
+        "esm": ("r.ASC", esm(x, 0.01).encode()),
+        "geonet": ("r.V2A", ("\n".join(geonet_component(x * 10, 0.01, "N90E")) + "\n").encode()),
+        "text": (
+            "r.csv",
+            (
+                "time,acc\n" + "\n".join(f"{i * 0.01:.2f},{v:.5f}" for i, v in enumerate(x / 100))
+            ).encode(),
+        ),
+    }

@@ -38,32 +38,6 @@ EXTREMES = [
 ]
 
 
-def _samples() -> dict[str, tuple[str, bytes]]:
-    x = rs.signal(60, peak=80.0)
-    return {
-        "at2": (
-            "r.at2",
-            (
-                "PEER\nEV, ST, 180\nACCELERATION IN UNITS OF G\nNPTS=  7, DT= .0100 SEC\n"
-                + rs.at2_body()
-                + "\n"
-            ).encode(),
-        ),
-        "knet": ("r.NS", rs.knet(np.round(rs.signal(40, peak=20000))).encode()),
-        "cosmos": ("r.V2", ("\n".join(rs.cosmos_channel(x, 0.01, 1, "360 Deg")) + "\n").encode()),
-        "dmg": ("r.v2", ("\n".join(rs.dmg_component(x / 2, 0.01, 1, "90 Deg")) + "\n").encode()),
-        "smc": ("r.smc", rs.smc(x, 100.0).encode()),
-        "esm": ("r.ASC", rs.esm(x, 0.01).encode()),
-        "geonet": ("r.V2A", ("\n".join(rs.geonet_component(x * 10, 0.01, "N90E")) + "\n").encode()),
-        "text": (
-            "r.csv",
-            (
-                "time,acc\n" + "\n".join(f"{i * 0.01:.2f},{v:.5f}" for i, v in enumerate(x / 100))
-            ).encode(),
-        ),
-    }
-
-
 def _mutate(data: bytes, rng: random.Random) -> bytes:
     lines = data.split(b"\n")
     for _ in range(rng.randint(1, 3)):
@@ -112,9 +86,9 @@ def _check_clean(trace) -> None:
         assert np.max(np.abs(trace.samples)) <= MAX_ACCELERATION_G * G
 
 
-@pytest.mark.parametrize("fmt", sorted(_samples()))
+@pytest.mark.parametrize("fmt", sorted(rs.format_samples()))
 def test_mutated_records_give_clean_results_or_eft_errors(tmp_path, fmt):
-    name, data = _samples()[fmt]
+    name, data = rs.format_samples()[fmt]
     rng = random.Random(f"records-{fmt}")
     outcomes = {"read": 0, "error": 0}
     for case in range(CASES_PER_FORMAT):
