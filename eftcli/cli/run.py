@@ -230,8 +230,7 @@ def _list_registry() -> None:
     for target, steps in targets().items():
         runs: dict[str, list[str]] = {}
         for s in steps:
-            item = f"<{(s.each or 'item').removesuffix('s')}>"  # [commands] -> <command>
-            runs.setdefault(s.name.replace("{item}", item), []).append("eft " + " ".join(s.command))
+            runs.setdefault(s.display_name, []).append("eft " + " ".join(s.command))
         what = "; ".join(f"{name}: {' or '.join(cmds)}" for name, cmds in runs.items())
         titles = list(dict.fromkeys(s.title for s in steps))
         rows.append((target, what, titles[0] if len(titles) == 1 else titles[0].split(":")[0]))

@@ -222,6 +222,14 @@ class Step:
             return self.when[1:] not in entry
         return entry.get(self.when, False) is not False
 
+    @property
+    def display_name(self) -> str:
+        """The name with its item spelled for a listing: ``check/<command>`` for an entry of
+        ``[commands]``, ``evaluate/<test>`` for one of ``[tests]``."""
+        if self.each is None:
+            return self.name
+        return self.name.replace("{item}", f"<{self.each.removesuffix('s')}>")
+
     def runs_keys(self) -> tuple[str, ...]:
         """The ``[runs]`` keys the step reads."""
         return tuple(t.key for t in self.args if isinstance(t, Runs))
