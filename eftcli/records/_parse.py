@@ -27,16 +27,18 @@ import numpy as np
 
 from ..errors import FormatError, InputFileError, OptionError, quoted
 from ..fileio import check_input
+from ..limits import TIME_STEP
 
 #: Largest record file read, bytes.  A record of 5 million samples written with 20
 #: characters per value is 100 MB; a larger file is not a ground-motion record.
 MAX_FILE_BYTES = 128 * 2**20
 #: Most samples one record may hold (5e6: 14 h at 100 Hz, 83 min at 1 kHz; 40 MB of floats).
 MAX_POINTS = 5_000_000
-#: Time steps accepted, s: 100 kHz to 1 Hz.  Strong-motion records are sampled at 50 Hz
-#: to 1 kHz; a step beyond this range is a unit mistake (a time column in ms, DT in
-#: samples per second) or damage.
-DT_RANGE = (1e-5, 1.0)
+#: Time steps accepted, s: :data:`eftcli.limits.TIME_STEP` (100 kHz to 1 Hz), as for lab
+#: runs and command files.  Strong-motion records are sampled at 50 Hz to 1 kHz; a step
+#: beyond this range is a unit mistake (a time column in ms, DT in samples per second) or
+#: damage.
+DT_RANGE = (TIME_STEP.low, TIME_STEP.high)
 #: Largest |ground acceleration| accepted, g: more than twice the largest ever recorded
 #: (about 4 g).  Beyond it the file's units are wrong (cm/s^2 read as g) or it is damaged.
 MAX_ACCELERATION_G = 10.0
