@@ -733,7 +733,7 @@ def command_rates(trace: Trace, band: float = COMPENSATION_BAND.value) -> Comman
 def command_content(trace: Trace, band: float = COMPENSATION_BAND.value) -> CommandContent:
     """Rate of change and content above ``band`` (Hz) of a force command (kip); see :class:`CommandContent`."""
     rates = command_rates(trace, band)
-    f, amp = fourier_amplitude(trace)
+    f, amp = fourier_amplitude(trace.samples, trace.dt)
     energy = amp**2
     total = float(np.sum(energy))
     share = float(np.sum(energy[f > band]) / total) if total > 0 else 0.0
@@ -791,10 +791,27 @@ class CommandFile(Result):
         }
 
 
-def fourier_amplitude(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided Fourier amplitude |FFT| * dt of a trace (units*s) against frequency (Hz)."""
-    spec = np.abs(np.fft.rfft(trace.samples)) * trace.dt
-    return np.fft.rfftfreq(trace.npts, trace.dt), spec
+def fourier_amplitude(
+    samples: np.ndarray, dt: float, *, smooth_length: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided Fourier amplitude |FFT| * dt (units*s) against frequency (Hz) (Appendix 3).
+
+    Parameters
+    ----------
+    samples : ndarray
+        The signal, in its units.
+    dt : float
+        Time step, s.
+    smooth_length : bool
+        Zero-pad to :func:`fft_length`: the same spectrum (the transform of the finite
+        record) sampled slightly more finely than at 1/(n dt), at the speed of a smooth
+        length (a prime length such as a simulation's N + 1 samples costs tens of times
+        more).  The rehearsal and test summaries use it; a record's spectrum keeps the
+        1/(n dt) bins.
+    """
+    m = fft_length(samples.size) if smooth_length else samples.size
+    spec = np.abs(np.fft.rfft(samples, m)) * dt
+    return np.fft.rfftfreq(m, dt), spec
 
 
 __all__ = [

@@ -64,8 +64,8 @@ def tracking_figure(evaluation, title: str = ""):
 
     ``evaluation`` is a :class:`eftcli.posttest.tracking.Evaluation` with its ``series``.
     """
+    from ..force_commands import fourier_amplitude
     from ..posttest.spectra import band_limited
-    from ..simulate.results import fourier_amplitude
 
     s = _series(evaluation, "evaluation")
     fn = evaluation.natural_frequency
@@ -84,8 +84,8 @@ def tracking_figure(evaluation, title: str = ""):
         ax_z.plot(
             s.time[zoom], s.simulated_force[zoom], "--", color="C1", lw=0.8, label="simulated"
         )
-    fc, ac = fourier_amplitude(s.command, s.dt)
-    f, a = fourier_amplitude(s.force, s.dt)
+    fc, ac = fourier_amplitude(s.command, s.dt, smooth_length=True)
+    f, a = fourier_amplitude(s.force, s.dt, smooth_length=True)
     k = fc <= F_MAX
     ax_f.plot(fc[k], ac[k], "k-", lw=0.7, label="command")
     ax_f.plot(f[k], a[k], "-", color="C0", lw=0.7, label="measured")

@@ -34,7 +34,7 @@ def command_figure(trace: Trace, title: str = "", natural_frequency: float | Non
         f"{t_peak:.3g} s",
         fontsize=9,
     )
-    f, amp = fourier_amplitude(trace)
+    f, amp = fourier_amplitude(trace.samples, trace.dt)
     keep = f <= 20.0
     ax2.plot(f[keep], amp[keep], "k-", lw=0.8)
     if natural_frequency:

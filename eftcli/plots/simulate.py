@@ -64,7 +64,8 @@ def rehearsal_figure(
         has content (10% of its largest bin, as the summary's ``min_ratio``), the spool
         opening of the whole run against the 60% limit, and the displacement.
     """
-    from ..simulate.results import fourier_amplitude, smoothed_ratio
+    from ..force_commands import fourier_amplitude
+    from ..simulate.results import smoothed_ratio
 
     has_x = "displacement" in runs[0][1].channels
     nrows = 5 if has_x else 4
@@ -83,7 +84,7 @@ def rehearsal_figure(
     has = content >= 0.1 * float(content.max())
     # up to a little beyond the command's content (a 0-10 Hz sweep: 12 Hz), at most 20 Hz
     f_hi = min(20.0, max(2.0, 1.2 * float(centres[has].max()))) if has.any() else 12.0
-    fc, ac = fourier_amplitude(first.channels["command"], first.dt)
+    fc, ac = fourier_amplitude(first.channels["command"], first.dt, smooth_length=True)
     keep = fc <= f_hi
     ax_f.plot(fc[keep], ac[keep], "k-", lw=1.0, label="command")
     for i, ((label, run, startup), (c, ratio, cont)) in enumerate(zip(runs, ratios, strict=True)):
@@ -92,7 +93,7 @@ def rehearsal_figure(
         ch = run.channels
         w = (t >= lo) & (t <= hi)
         ax_z.plot(t[w], ch["force"][w], "--", color=colour, lw=0.9, label=f"force ({label})")
-        f, a = fourier_amplitude(ch["force"], run.dt)
+        f, a = fourier_amplitude(ch["force"], run.dt, smooth_length=True)
         k = f <= f_hi
         ax_f.plot(f[k], a[k], "--", color=colour, lw=0.8, label=f"force ({label})")
         sel = (c <= f_hi) & (cont >= 0.1 * float(cont.max())) & np.isfinite(ratio)

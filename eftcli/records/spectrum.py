@@ -116,7 +116,7 @@ def fourier_amplitude_at(trace: Trace, frequency: float) -> float:
     """
     from ..force_commands import fourier_amplitude
 
-    f, spec = fourier_amplitude(trace)
+    f, spec = fourier_amplitude(trace.samples, trace.dt)
     if not (0 <= frequency <= f[-1]):
         raise OptionError(f"frequency {frequency:g} Hz is beyond the record's 0-{f[-1]:g} Hz")
     return float(np.interp(frequency, f, spec))

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..config import SystemConfig
 from ..data import Trace
+from ..force_commands import fourier_amplitude
 from ..limits import (
     MAX_END_FORCE,
     MAX_SPOOL_OPENING,
@@ -23,21 +24,6 @@ from .core import SimulationResult
 
 #: Half-width of the band around f_n used for the Fourier amplitude ratio, fraction of f_n.
 BAND = 0.1
-
-
-def fourier_amplitude(samples: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided Fourier amplitude |FFT| dt against frequency (Hz) (Appendix 3).
-
-    The samples are zero-padded to the next length with no prime factor above 5
-    (:func:`eftcli.force_commands.fft_length`): the same spectrum (the transform of the finite
-    record) sampled slightly more finely than at 1/(n dt), at the speed of a smooth length
-    (a prime length such as a simulation's n = N + 1 samples costs tens of times more).
-    """
-    from ..force_commands import fft_length
-
-    m = fft_length(samples.size)
-    spec = np.abs(np.fft.rfft(samples, m)) * dt
-    return np.fft.rfftfreq(m, dt), spec
 
 
 def _band_sum_ratio(f, af, ac, f_lo: float, f_hi: float) -> float:
@@ -60,8 +46,8 @@ def band_ratio(
     force: np.ndarray, command: np.ndarray, dt: float, f_lo: float, f_hi: float
 ) -> float:
     """Ratio of the summed Fourier amplitudes of force and command over [f_lo, f_hi] Hz."""
-    f, af = fourier_amplitude(force, dt)
-    _, ac = fourier_amplitude(command, dt)
+    f, af = fourier_amplitude(force, dt, smooth_length=True)
+    _, ac = fourier_amplitude(command, dt, smooth_length=True)
     return _band_sum_ratio(f, af, ac, f_lo, f_hi)
 
 
@@ -75,8 +61,8 @@ def smoothed_ratio(
     (centres, ratio, command_content) : arrays
         Bin centres (Hz), ratio of summed amplitudes (-), summed command amplitude (units*s).
     """
-    f, af = fourier_amplitude(force, dt)
-    _, ac = fourier_amplitude(command, dt)
+    f, af = fourier_amplitude(force, dt, smooth_length=True)
+    _, ac = fourier_amplitude(command, dt, smooth_length=True)
     return _binned_ratio(f, af, ac, width)
 
 
@@ -268,8 +254,8 @@ def summarize(
     force, cmd = ch["force"], ch["command"]
     fn = cfg.natural_frequency_hz()
     # one spectrum of each, shared by the binned ratio and the two band ratios
-    f, af = fourier_amplitude(force, dt)
-    _, ac = fourier_amplitude(cmd, dt)
+    f, af = fourier_amplitude(force, dt, smooth_length=True)
+    _, ac = fourier_amplitude(cmd, dt, smooth_length=True)
     centres, ratio, content = _binned_ratio(f, af, ac, 0.1)
     # only bins where the command has content (10% of its largest bin)
     sel = (
